@@ -1,0 +1,69 @@
+//! Fixed-size frames exchanged with policy clients over shared memory. `#[repr(C)]`, no
+//! pointers, mirrored field by field by `python/train/bilate/frames.py` (ctypes).
+//! Nine-vectors are ordered θ1..3, θ̇1..3, τ1..3.
+
+/// Flag bits of `StateFrame::flags`.
+pub struct Flags;
+
+impl Flags {
+    /// The last command is older than the staleness timeout: the slave holds.
+    pub const STALE_COMMAND: u32 = 1 << 0;
+    /// A torque was clipped to the saturation limit this period.
+    pub const SATURATED: u32 = 1 << 1;
+    /// A joint is at (or a command was clamped to) a joint limit.
+    pub const JOINT_LIMIT: u32 = 1 << 2;
+    /// The daemon is recording.
+    pub const RECORDING: u32 = 1 << 3;
+    /// Emergency stop is latched.
+    pub const ESTOP: u32 = 1 << 4;
+    /// A sensor reading was not finite: torque zeroed.
+    pub const SENSOR_FAULT: u32 = 1 << 5;
+    /// A command was rejected (non-finite, out of range, wrong dims) this period.
+    pub const COMMAND_REJECTED: u32 = 1 << 6;
+}
+
+/// Daemon → client, once per policy period.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StateFrame {
+    /// Frame sequence number, +1 per policy period.
+    pub seq: u64,
+    /// Sample time [ns] (daemon monotonic clock, or simulated time).
+    pub time_ns: u64,
+    /// Episode number; a client resets its recurrent state when it changes.
+    pub episode: u32,
+    /// `Mode::code()`.
+    pub mode: u32,
+    /// `Flags` bits.
+    pub flags: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// Slave θ [rad], θ̇ [rad/s], τres [N m].
+    pub slave: [f64; 9],
+    /// Master θ [rad], θ̇ [rad/s], τres [N m].
+    pub master: [f64; 9],
+}
+
+/// Client → daemon: the command answering one state frame.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CommandFrame {
+    /// `StateFrame::seq` this command answers.
+    pub seq: u64,
+    /// `StateFrame::time_ns` of the state it answers [ns].
+    pub time_ns: u64,
+    /// Episode of the state it answers.
+    pub episode: u32,
+    /// 9 (θ, θ̇, τ) or 6 (θ, θ̇; τ entries ignored).
+    pub dims: u32,
+    /// θcmd [rad], θ̇cmd [rad/s], τcmd [N m] (for SS-4CH: the predicted slave τ).
+    pub cmd: [f64; 9],
+}
+
+/// Size of `StateFrame` in bytes (checked by a test and by the Python mirror).
+pub const STATE_FRAME_SIZE: usize = 176;
+/// Size of `CommandFrame` in bytes.
+pub const COMMAND_FRAME_SIZE: usize = 96;
+
+const _: () = assert!(std::mem::size_of::<StateFrame>() == STATE_FRAME_SIZE);
+const _: () = assert!(std::mem::size_of::<CommandFrame>() == COMMAND_FRAME_SIZE);

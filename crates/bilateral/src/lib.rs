@@ -1,0 +1,26 @@
+//! `bilateral`: the control side of bilate, pure. Position (PD) and force (P) controllers
+//! with `Cp = J/2 (Kp + Kd s)`, `Cf = Kf/2`; the 4ch and position-symmetric bilateral laws;
+//! the autonomous slave law for SM-4CH, SS-4CH and SM-w/o-Force; DOB or model
+//! compensation; safety limits (torque saturation, joint limits, NaN/Inf and range
+//! rejection, command staleness); and the fixed-size frames that cross shared memory.
+//!
+//! One controller serves teleoperation, autonomous runs, the lock-step simulator and the
+//! daemon (the paper's point 3). No clock, file, thread or IPC.
+
+pub mod command;
+pub mod controller;
+pub mod frames;
+pub mod gains;
+pub mod laws;
+pub mod mode;
+pub mod safety;
+
+pub use command::{Command, CommandError, ValidCommand};
+pub use controller::{
+    AppliedCommand, BilateralController, CommandSource, ControllerConfig, ControllerConfigError,
+    StepInput, StepOutput,
+};
+pub use frames::{CommandFrame, Flags, StateFrame};
+pub use gains::Gains;
+pub use mode::{Method, Mode};
+pub use safety::{SafetyLimits, Staleness, StalenessAction};

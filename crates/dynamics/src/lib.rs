@@ -1,0 +1,22 @@
+//! `dynamics`: the pure model of one 3-DoF Touch haptic device (Sasagawa et al. 2020,
+//! Table I) — identified parameters, the plant with sub-stepped integration under
+//! zero-order-hold torque, forward kinematics with a tool and base pose, joint limits,
+//! and the discrete observers (pseudo-derivative, DOB, RFOB).
+//!
+//! No clock, file, thread or IPC: state goes in, state comes out.
+
+pub mod filters;
+pub mod kinematics;
+pub mod limits;
+pub mod observer;
+pub mod params;
+pub mod plant;
+
+pub use nalgebra::Vector3;
+
+pub use filters::{LowPass3, PseudoDerivative3};
+pub use kinematics::{Geometry, ToolOffset};
+pub use limits::JointLimits;
+pub use observer::{Estimates, Observer, ObserverConfig, ObserverConfigError};
+pub use params::{DeviceParams, GravityExpansion};
+pub use plant::{PeriodContext, Plant, PlantOptions, PlantState, PlantStep};

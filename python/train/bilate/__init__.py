@@ -1,0 +1,3 @@
+"""bilate: imitation learning based on bilateral control (Python side)."""
+
+__version__ = "0.1.0"
