@@ -18,6 +18,8 @@ pub struct ToolOffset {
     /// Offset perpendicular to the lower arm, in the arm plane (positive = up when the arm
     /// hangs) [m].
     pub normal_m: f64,
+    /// Offset along the lateral axis (direction of increasing θ1 motion) [m].
+    pub lateral_m: f64,
 }
 
 /// Link lengths, tool and base pose of one device.
@@ -45,6 +47,53 @@ impl Default for Geometry {
             base_m: [0.0; 3],
             base_yaw_rad: 0.0,
         }
+    }
+}
+
+/// The trigonometry of one configuration, shared by every point on the lower arm (tool,
+/// spoon contact points): compute once, then `point()` is arithmetic only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmFrame {
+    geometry: Geometry,
+    rot: Rotation3<f64>,
+    s1: f64,
+    c1: f64,
+    s2: f64,
+    c2: f64,
+    s3: f64,
+    c3: f64,
+}
+
+impl ArmFrame {
+    /// World position and world Jacobian ∂p/∂θ of the lower-arm point at `offset`.
+    pub fn point(&self, offset: &ToolOffset) -> (Vector3<f64>, Matrix3<f64>) {
+        let g = &self.geometry;
+        let (s1, c1, s2, c2, s3, c3) = (self.s1, self.c1, self.s2, self.c2, self.s3, self.c3);
+        let l2 = g.l2_m + offset.along_m;
+        let (n, w) = (offset.normal_m, offset.lateral_m);
+        let r = g.l1_m * c2 + l2 * s3 + n * c3;
+        let y = g.l1_m * s2 - l2 * c3 + n * s3;
+        let p = Vector3::new(-r * s1 - w * c1, y, r * c1 - g.l1_m - w * s1);
+        let col1 = Vector3::new(-r * c1 + w * s1, 0.0, -r * s1 - w * c1);
+        let col = |d0: f64, d1: f64| Vector3::new(-s1 * d0, d1, c1 * d0);
+        let j = Matrix3::from_columns(&[
+            col1,
+            col(-g.l1_m * s2, g.l1_m * c2),
+            col(l2 * c3 - n * s3, l2 * s3 + n * c3),
+        ]);
+        (Vector3::from(g.base_m) + self.rot * p, self.rot.matrix() * j)
+    }
+
+    /// Unit axes of the lower arm in the world: along the arm, its in-plane normal, and the
+    /// lateral axis (direction of increasing θ1 motion).
+    pub fn axes(&self) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let e_r = Vector3::new(-self.s1, 0.0, self.c1);
+        let e_y = Vector3::y();
+        (
+            self.rot * (self.s3 * e_r - self.c3 * e_y),
+            self.rot * (self.c3 * e_r + self.s3 * e_y),
+            self.rot * Vector3::new(-self.c1, 0.0, -self.s1),
+        )
     }
 }
 
@@ -80,11 +129,43 @@ impl Geometry {
         ([r, y], d2, d3)
     }
 
+    /// The shared trigonometry of configuration `theta`.
+    pub fn arm_frame(&self, theta: &Vector3<f64>) -> ArmFrame {
+        let (s1, c1) = theta[0].sin_cos();
+        let (s2, c2) = theta[1].sin_cos();
+        let (s3, c3) = theta[2].sin_cos();
+        ArmFrame { geometry: *self, rot: self.base_rotation(), s1, c1, s2, c2, s3, c3 }
+    }
+
     /// Tool point in the device frame [m].
     pub fn fk_device(&self, theta: &Vector3<f64>) -> Vector3<f64> {
         let ([r, y], _, _) = self.planar(theta);
         let (s1, c1) = theta[0].sin_cos();
-        Vector3::new(-r * s1, y, r * c1 - self.l1_m)
+        let w = self.tool.lateral_m;
+        Vector3::new(-r * s1 - w * c1, y, r * c1 - self.l1_m - w * s1)
+    }
+
+    /// The same geometry with another tool point (e.g. a contact point on the spoon).
+    pub fn with_tool(&self, tool: ToolOffset) -> Self {
+        Self { tool, ..*self }
+    }
+
+    /// Joint angles that put the tool point at `target` (world frame), elbow up, or `None`
+    /// when the target is out of reach. Assumes `tool.normal_m = tool.lateral_m = 0`.
+    pub fn inverse(&self, target: &Vector3<f64>) -> Option<Vector3<f64>> {
+        let p = self.base_rotation().inverse() * (target - Vector3::from(self.base_m));
+        let theta1 = (-p.x).atan2(p.z + self.l1_m);
+        let r = (p.x * p.x + (p.z + self.l1_m).powi(2)).sqrt();
+        let y = p.y;
+        let (l1, l2) = (self.l1_m, self.l2_m + self.tool.along_m);
+        let d = (r * r + y * y).sqrt();
+        let c = (d * d + l1 * l1 - l2 * l2) / (2.0 * l1 * d);
+        if !(-1.0..=1.0).contains(&c) {
+            return None;
+        }
+        let theta2 = y.atan2(r) + c.acos();
+        let alpha = (y - l1 * theta2.sin()).atan2(r - l1 * theta2.cos());
+        Some(Vector3::new(theta1, theta2, alpha + std::f64::consts::FRAC_PI_2))
     }
 
     /// Tool point in the world [m].
@@ -96,7 +177,8 @@ impl Geometry {
     pub fn jacobian(&self, theta: &Vector3<f64>) -> Matrix3<f64> {
         let ([r, _], d2, d3) = self.planar(theta);
         let (s1, c1) = theta[0].sin_cos();
-        let col1 = Vector3::new(-r * c1, 0.0, -r * s1);
+        let w = self.tool.lateral_m;
+        let col1 = Vector3::new(-r * c1 + w * s1, 0.0, -r * s1 - w * c1);
         let col = |d: [f64; 2]| Vector3::new(-s1 * d[0], d[1], c1 * d[0]);
         let j = Matrix3::from_columns(&[col1, col(d2), col(d3)]);
         self.base_rotation().matrix() * j
@@ -131,7 +213,7 @@ mod tests {
     #[test]
     fn jacobian_matches_finite_differences() {
         let g = Geometry {
-            tool: ToolOffset { along_m: 0.04, normal_m: 0.01 },
+            tool: ToolOffset { along_m: 0.04, normal_m: 0.01, lateral_m: 0.015 },
             base_m: [0.1, 0.2, -0.3],
             base_yaw_rad: 0.4,
             ..Geometry::default()
@@ -150,6 +232,30 @@ mod tests {
     }
 
     #[test]
+    fn arm_frame_points_match_fk_and_jacobian() {
+        let g = Geometry { base_m: [0.1, 0.0, 0.2], base_yaw_rad: -0.3, ..Geometry::default() };
+        let theta = Vector3::new(0.4, 0.3, 0.8);
+        let off = ToolOffset { along_m: 0.03, normal_m: -0.01, lateral_m: 0.02 };
+        let (p, j) = g.arm_frame(&theta).point(&off);
+        let gt = g.with_tool(off);
+        assert!((p - gt.fk(&theta)).norm() < 1e-14);
+        assert!((j - gt.jacobian(&theta)).norm() < 1e-14);
+    }
+
+    #[test]
+    fn inverse_kinematics_inverts_forward_kinematics() {
+        let g = Geometry {
+            tool: ToolOffset { along_m: 0.05, ..ToolOffset::default() },
+            base_m: [0.01, -0.02, 0.03],
+            base_yaw_rad: 0.1,
+            ..Geometry::default()
+        };
+        let theta = Vector3::new(-0.3, 0.25, 0.55);
+        let back = g.inverse(&g.fk(&theta)).expect("reachable");
+        assert!((back - theta).amax() < 1e-10, "{back} vs {theta}");
+    }
+
+    #[test]
     fn home_pose_matches_the_touch_formula() {
         // θ = 0: upper arm horizontal, lower arm hanging: tip at (0, −L2, 0).
         let g = Geometry::default();
@@ -161,7 +267,8 @@ mod tests {
     fn a_longer_tool_moves_the_tip_along_the_lower_arm() {
         let theta = Vector3::new(0.2, 0.5, 0.9);
         let short = Geometry::default();
-        let long = Geometry { tool: ToolOffset { along_m: 0.02, normal_m: 0.0 }, ..short };
+        let long =
+            Geometry { tool: ToolOffset { along_m: 0.02, ..ToolOffset::default() }, ..short };
         let d = long.fk(&theta) - short.fk(&theta);
         let frame = short.tool_frame(&theta);
         assert!((d - 0.02 * frame.along).norm() < 1e-12);

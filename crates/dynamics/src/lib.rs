@@ -12,10 +12,10 @@ pub mod observer;
 pub mod params;
 pub mod plant;
 
-pub use nalgebra::Vector3;
+pub use nalgebra::{Matrix3, Vector3};
 
 pub use filters::{LowPass3, PseudoDerivative3};
-pub use kinematics::{Geometry, ToolOffset};
+pub use kinematics::{ArmFrame, Geometry, ToolFrame, ToolOffset};
 pub use limits::JointLimits;
 pub use observer::{Estimates, Observer, ObserverConfig, ObserverConfigError};
 pub use params::{DeviceParams, GravityExpansion};

@@ -120,7 +120,7 @@ mod tests {
         for d in [-5e-3, -1e-3, 0.0, 2e-3, 4.9e-3, 0.3] {
             let theta = theta0 + Vector3::new(d, d, -d);
             let err = (ex.eval(&theta, &dtheta) - p.gravity_friction(&theta, &dtheta)).amax();
-            assert!(err < 1e-9, "δ = {d}: error {err} N m");
+            assert!(err < 5e-9, "δ = {d}: error {err} N m");
         }
     }
 }

@@ -1,0 +1,61 @@
+//! Prints a trial's events and a 50 ms trace of spoon, food and fork (debugging aid).
+//! `cargo run -p sim_touch --example trial_trace -- FOOD MODE SEED`
+
+use bilateral::{ControllerConfig, Mode};
+use sim_touch::{Drive, Sample, Scenario, TrialSink, run_trial};
+
+struct Trace;
+
+impl TrialSink for Trace {
+    fn sample(&mut self, s: &Sample<'_>) {
+        let k = (s.t_s * 1000.0).round() as u64;
+        if k % 100 == 0 {
+            let (spoon, _) = s.world.spoon();
+            let c = &s.report.contacts;
+            println!(
+                "t={:.2} spoon=({:+.3},{:+.3},{:+.3}) food=({:+.3},{:+.3},{:+.3}) fork=({:+.3},{:+.3},{:+.3}) Fs={:.2} Ff={:.2} Fpa={:.2} Fpb={:.2} Fsp={:.2} tau_s={:+.3?}",
+                s.t_s,
+                spoon.x,
+                spoon.y,
+                spoon.z,
+                s.world.food.p.x,
+                s.world.food.p.y,
+                s.world.food.p.z,
+                s.world.fork.p.x,
+                s.world.fork.p.y,
+                s.world.fork.p.z,
+                c.food_spoon_n,
+                c.food_fork_n,
+                c.food_plate_a_n,
+                c.food_plate_b_n,
+                c.spoon_plate_n,
+                s.step.est_s.tau_res.as_slice()
+            );
+        }
+    }
+    fn event(&mut self, t_s: f64, kind: &str, detail: &str) {
+        println!("  [{t_s:.3}] {kind}: {detail}");
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let food = args.get(1).map_or("salad1", String::as_str);
+    let mode = match args.get(2).map_or("4ch", String::as_str) {
+        "possym" => Mode::TeleopPossym,
+        _ => Mode::Teleop4ch,
+    };
+    let seed: u64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let extra = std::env::var("SCN_EXTRA").unwrap_or_default().replace("\\n", "\n");
+    let text = format!("name = \"{food}\"\n{extra}\n[food]\nname = \"{food}\"\n");
+    let scenario = Scenario::from_toml(&text, "inline").unwrap();
+    let s = run_trial(
+        &scenario,
+        Drive::Teleop(mode),
+        seed,
+        &ControllerConfig::default(),
+        Some(&mut Trace),
+    )
+    .unwrap();
+    println!("{}", serde_json::to_string(&s).unwrap());
+}

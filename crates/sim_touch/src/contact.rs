@@ -1,0 +1,151 @@
+//! Contact laws: spring-damper normal force (damping from the restitution), regularised
+//! Coulomb friction capped so that it can stop but never reverse a sliding contact within
+//! one sub-step, and closest points on revolved profiles (spoon bowl, plates).
+
+use dynamics::Vector3;
+
+/// Normal contact: `F = max(0, k δ + c δ̇)` with δ the penetration and δ̇ its rate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NormalLaw {
+    /// Stiffness [N/m].
+    pub k: f64,
+    /// Damping [N s/m].
+    pub c: f64,
+}
+
+impl NormalLaw {
+    /// Normal force magnitude [N] for penetration `depth_m` closing at `closing_m_s`.
+    pub fn force(&self, depth_m: f64, closing_m_s: f64) -> f64 {
+        (self.k * depth_m + self.c * closing_m_s).max(0.0)
+    }
+}
+
+/// Speed below which friction is proportional to slip (regularisation) [m/s].
+pub const FRICTION_EPS_M_S: f64 = 2e-3;
+
+/// Friction force on body A for tangential slip velocity `v_t` (A relative to B), normal
+/// force `normal_n` and coefficient `mu`; `cap_n` bounds it (reduced mass × |v_t| / h, the
+/// force that stops the slip in one sub-step).
+pub fn friction(mu: f64, normal_n: f64, v_t: &Vector3<f64>, cap_n: f64) -> Vector3<f64> {
+    let speed = v_t.norm();
+    if speed == 0.0 || normal_n <= 0.0 {
+        return Vector3::zeros();
+    }
+    let reg = speed / (speed * speed + FRICTION_EPS_M_S * FRICTION_EPS_M_S).sqrt();
+    let magnitude = (mu * normal_n * reg).min(cap_n);
+    -magnitude / speed * v_t
+}
+
+/// Deepest penetration from behind a surface still resolved as contact [m].
+const MAX_BEHIND_M: f64 = 0.006;
+
+/// A surface of revolution given by a polyline in (ρ, h): ρ the distance from the axis,
+/// h the height along the axis. Segments go outwards; their left normal points to the
+/// side where bodies are (inside the bowl, above the plate).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Profile {
+    points: [(f64, f64); 4],
+    len: usize,
+}
+
+/// Where a sphere touches a profile: penetration and normal in (ρ, h) components.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProfileContact {
+    /// Penetration [m].
+    pub depth_m: f64,
+    /// Normal's radial component (away from the axis positive).
+    pub n_rho: f64,
+    /// Normal's axial component.
+    pub n_h: f64,
+    /// Closest surface point (ρ, h).
+    pub at: (f64, f64),
+}
+
+impl Profile {
+    /// A profile through 2–4 points.
+    pub fn new(points: &[(f64, f64)]) -> Self {
+        assert!((2..=4).contains(&points.len()), "a profile has 2 to 4 points");
+        let mut p = [(0.0, 0.0); 4];
+        p[..points.len()].copy_from_slice(points);
+        Self { points: p, len: points.len() }
+    }
+
+    /// A bowl: flat bottom out to `flat_m`, then a lip sloping up at `slope_rad` to `lip_m`.
+    pub fn bowl(flat_m: f64, lip_m: f64, slope_rad: f64) -> Self {
+        let rise = (lip_m - flat_m) * slope_rad.tan();
+        Self::new(&[(0.0, 0.0), (flat_m, 0.0), (lip_m, rise)])
+    }
+
+    /// A plate: flat to `radius_m`, a rim rising `rim_m` over `rim_width_m`, then its outer
+    /// edge falling to the table `height_m` below the surface.
+    pub fn plate(radius_m: f64, rim_width_m: f64, rim_m: f64, height_m: f64) -> Self {
+        let edge = radius_m + rim_width_m;
+        Self::new(&[(0.0, 0.0), (radius_m, 0.0), (edge, rim_m), (edge + 0.003, -height_m)])
+    }
+
+    /// Height of the last point (a bowl's lip height).
+    pub fn last(&self) -> (f64, f64) {
+        self.points[self.len - 1]
+    }
+
+    /// Contact of a sphere of `radius_m` centred at (ρ, h), if it penetrates from the
+    /// body side.
+    pub fn contact(&self, rho: f64, h: f64, radius_m: f64) -> Option<ProfileContact> {
+        let mut best: Option<(f64, (f64, f64), (f64, f64))> = None;
+        for w in self.points[..self.len].windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let (dx, dh) = (b.0 - a.0, b.1 - a.1);
+            let l2 = dx * dx + dh * dh;
+            let t = (((rho - a.0) * dx + (h - a.1) * dh) / l2).clamp(0.0, 1.0);
+            let q = (a.0 + t * dx, a.1 + t * dh);
+            let d2 = (rho - q.0).powi(2) + (h - q.1).powi(2);
+            if best.is_none_or(|(bd, _, _)| d2 < bd) {
+                best = Some((d2, q, (-dh, dx)));
+            }
+        }
+        let (d2, q, left) = best?;
+        let (vx, vh) = (rho - q.0, h - q.1);
+        let d = d2.sqrt();
+        let ln = (left.0 * left.0 + left.1 * left.1).sqrt();
+        let (lx, lh) = (left.0 / ln, left.1 / ln);
+        if vx * lx + vh * lh < 0.0 {
+            // Behind the surface: a shallow penetration (a point body, or a fast one that got
+            // through within a sub-step) is pushed back out along the surface normal; deeper
+            // means the body is on the other side (under the spoon, below the plate).
+            if d > MAX_BEHIND_M {
+                return None;
+            }
+            return Some(ProfileContact { depth_m: radius_m + d, n_rho: lx, n_h: lh, at: q });
+        }
+        if d >= radius_m {
+            return None;
+        }
+        let (n_rho, n_h) = if d > 1e-12 { (vx / d, vh / d) } else { (lx, lh) };
+        Some(ProfileContact { depth_m: radius_m - d, n_rho, n_h, at: q })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sphere_resting_in_a_bowl_touches_the_bottom_and_is_pushed_in_by_the_lip() {
+        let bowl = Profile::bowl(0.016, 0.030, 0.52);
+        let c = bowl.contact(0.0, 0.009, 0.010).unwrap();
+        assert!((c.depth_m - 0.001).abs() < 1e-12 && c.n_h == 1.0);
+        let lip = bowl.contact(0.024, 0.008, 0.010).unwrap();
+        assert!(lip.n_rho < 0.0 && lip.n_h > 0.0, "the lip pushes inwards and up");
+        assert!(bowl.contact(0.0, -0.015, 0.010).is_none(), "under the spoon: no contact");
+        let point = bowl.contact(0.0, -0.002, 0.0).unwrap();
+        assert!((point.depth_m - 0.002).abs() < 1e-12 && point.n_h == 1.0, "a point is pushed out");
+    }
+
+    #[test]
+    fn friction_opposes_slip_and_never_exceeds_its_cap() {
+        let f = friction(0.5, 2.0, &Vector3::new(0.1, 0.0, 0.0), 10.0);
+        assert!((f.x + 1.0).abs() < 1e-3 && f.y == 0.0);
+        let capped = friction(0.5, 2.0, &Vector3::new(0.1, 0.0, 0.0), 0.2);
+        assert!((capped.norm() - 0.2).abs() < 1e-12);
+    }
+}

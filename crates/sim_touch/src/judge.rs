@@ -1,0 +1,160 @@
+//! The success judge: success = the food ends at rest on plate B, was never dropped onto
+//! the table, and was not crushed. A failure names its reason and when it happened. The
+//! judge only reads the world's state; it never changes it.
+
+use serde::{Deserialize, Serialize};
+
+use crate::{geometry::WorldGeometry, world::PeriodReport};
+
+/// Spoon–plate force that counts as a collision [N] (a hard knock; resting is < 0.5 N).
+pub const COLLISION_N: f64 = 3.0;
+/// Spoon movement beyond plate A, away from plate B, that counts as going the wrong way [rad].
+pub const WRONG_WAY_RAD: f64 = 0.2;
+/// Food speed below which it is at rest [m/s].
+pub const AT_REST_M_S: f64 = 0.02;
+
+/// Why a trial failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Failure {
+    /// The food fell onto the table.
+    Dropped,
+    /// A fragile food was squeezed past its crush force.
+    Crushed,
+    /// The spoon hit a plate hard.
+    Collided,
+    /// The spoon stopped with the food before reaching plate B.
+    Stalled,
+    /// The spoon went away from plate B.
+    WrongDirection,
+    /// The trial ended with the food not delivered (nothing else went wrong).
+    Timeout,
+}
+
+impl Failure {
+    /// Name used in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Dropped => "dropped",
+            Self::Crushed => "crushed",
+            Self::Collided => "collided",
+            Self::Stalled => "stalled",
+            Self::WrongDirection => "wrong_direction",
+            Self::Timeout => "timeout",
+        }
+    }
+}
+
+/// The verdict of one trial.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Verdict {
+    /// True on success.
+    pub success: bool,
+    /// The failure, if any.
+    pub reason: Option<Failure>,
+    /// When it happened (success: the end of the trial) [s].
+    pub time_s: f64,
+}
+
+/// Follows a trial period by period.
+#[derive(Debug, Clone)]
+pub struct Judge {
+    geo: WorldGeometry,
+    first: Option<(Failure, f64)>,
+    still_since_s: Option<f64>,
+    lifted: bool,
+}
+
+/// What the judge looks at each period.
+#[derive(Debug, Clone, Copy)]
+pub struct JudgeInput<'a> {
+    /// Time [s].
+    pub t_s: f64,
+    /// Period report of the world.
+    pub report: &'a PeriodReport,
+    /// Food position and velocity [m, m/s].
+    pub food_p: nalgebra::Vector3<f64>,
+    /// Food velocity [m/s].
+    pub food_v: nalgebra::Vector3<f64>,
+    /// Spoon bowl centre [m].
+    pub spoon: nalgebra::Vector3<f64>,
+    /// Slave joint-1 velocity [rad/s].
+    pub slave_dtheta1: f64,
+    /// When the food was crushed, if it was [s].
+    pub crushed_at_s: Option<f64>,
+}
+
+impl Judge {
+    /// A judge for the world `geo`.
+    pub fn new(geo: WorldGeometry) -> Self {
+        Self { geo, first: None, still_since_s: None, lifted: false }
+    }
+
+    /// The first failure so far, if any.
+    pub fn failure(&self) -> Option<(Failure, f64)> {
+        self.first
+    }
+
+    /// Observes one period.
+    pub fn observe(&mut self, x: &JudgeInput<'_>) {
+        let c = &x.report.contacts;
+        let mut found: Option<(Failure, f64)> = None;
+        if c.food_table_n > 0.0 {
+            found = found.or(Some((Failure::Dropped, x.t_s)));
+        }
+        if let Some(t) = x.crushed_at_s {
+            found = found.or(Some((Failure::Crushed, t)));
+        }
+        if c.spoon_plate_n > COLLISION_N {
+            found = found.or(Some((Failure::Collided, x.t_s)));
+        }
+        let on_spoon = c.food_spoon_n > 0.0;
+        if on_spoon && !self.geo.plate_a.is_over(&x.food_p) {
+            self.lifted = true;
+        }
+        let angle = self.geo.arc_angle(&x.spoon);
+        let a = self.geo.arc_angle(&self.geo.plate_a.center);
+        let b = self.geo.arc_angle(&self.geo.plate_b.center);
+        let away = (angle - a) * (a - b).signum();
+        if away > WRONG_WAY_RAD {
+            found = found.or(Some((Failure::WrongDirection, x.t_s)));
+        }
+        if self.first.is_none() {
+            self.first = found;
+        }
+        if x.slave_dtheta1.abs() < 0.05 {
+            self.still_since_s.get_or_insert(x.t_s);
+        } else {
+            self.still_since_s = None;
+        }
+    }
+
+    /// The verdict at the end of the trial (time `t_s`), from the final state.
+    pub fn verdict(&self, x: &JudgeInput<'_>) -> Verdict {
+        if let Some((reason, time_s)) = self.first {
+            return Verdict { success: false, reason: Some(reason), time_s };
+        }
+        let c = &x.report.contacts;
+        let delivered = self.geo.plate_b.is_over(&x.food_p)
+            && c.food_plate_b_n > 0.0
+            && c.food_spoon_n == 0.0
+            && x.food_v.norm() < AT_REST_M_S;
+        if delivered {
+            return Verdict { success: true, reason: None, time_s: x.t_s };
+        }
+        let b = self.geo.arc_angle(&self.geo.plate_b.center);
+        let short_of_b = (self.geo.arc_angle(&x.spoon) - b).abs() > 0.1;
+        if c.food_spoon_n > 0.0 && short_of_b {
+            if let Some(since) = self.still_since_s {
+                if x.t_s - since > 1.0 {
+                    return Verdict {
+                        success: false,
+                        reason: Some(Failure::Stalled),
+                        time_s: since,
+                    };
+                }
+            }
+        }
+        Verdict { success: false, reason: Some(Failure::Timeout), time_s: x.t_s }
+    }
+}
