@@ -6,8 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::{geometry::WorldGeometry, world::PeriodReport};
 
-/// Spoon–plate force that counts as a collision [N] (a hard knock; resting is < 0.5 N).
-pub const COLLISION_N: f64 = 3.0;
+/// Spoon–plate force that counts as a collision [N] (a hard knock; resting with food on
+/// the spoon is below 2 N).
+pub const COLLISION_N: f64 = 4.0;
 /// Spoon movement beyond plate A, away from plate B, that counts as going the wrong way [rad].
 pub const WRONG_WAY_RAD: f64 = 0.2;
 /// Food speed below which it is at rest [m/s].

@@ -22,15 +22,15 @@ use crate::{
 };
 
 /// Height of the transport above the plate surface [m].
-const LIFT_M: f64 = 0.035;
+const LIFT_M: f64 = 0.03;
 /// Descent speed when looking for contact [m/s].
 const DESCENT_M_S: f64 = 0.04;
 /// Felt downward effort that means "touching" [N].
 const CONTACT_N: f64 = 0.12;
 /// Leak of the felt-force yield offset [1/s].
 const YIELD_LEAK_1_S: f64 = 1.5;
-/// Gain of the visual height correction [1/s].
-const HEIGHT_CORRECTION_1_S: f64 = 4.0;
+/// Gain of the visual position correction [1/s].
+const VISUAL_GAIN_1_S: f64 = 4.0;
 
 /// Phase of the operator's plan.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -82,8 +82,10 @@ pub struct Operator {
     phase_p0: Vector3<f64>,
     /// Planned spoon position (the operator's intention) [m].
     plan: Vector3<f64>,
-    /// Visual height correction [m].
+    /// Visual height correction (posture control) [m].
     height_fix_m: f64,
+    /// Recent plans, to compare with what is seen (which is as old as the visual delay).
+    plan_history: Vec<Vector3<f64>>,
     /// Felt-force yield along the arc [rad].
     yield_rad: f64,
     felt_lateral: Vec<f64>,
@@ -91,7 +93,6 @@ pub struct Operator {
     reaction_s: f64,
     timer_s: f64,
     last_target: Vector3<f64>,
-    last_plan_y: f64,
 }
 
 impl Operator {
@@ -117,12 +118,12 @@ impl Operator {
             phase_p0: p0,
             plan: p0,
             height_fix_m: 0.0,
+            plan_history: vec![p0; (spec.visual_delay_s / 1e-3).round() as usize + 1],
             yield_rad: 0.0,
             felt_lateral: vec![0.0; n],
             felt_down: vec![0.0; n],
             timer_s: 0.0,
             last_target: theta_m0,
-            last_plan_y: p0.y,
         }
     }
 
@@ -170,22 +171,6 @@ impl Operator {
 
         let seen = sight.at(self.spec.visual_delay_s);
         let dt = t_s - self.phase_t0_s;
-        if std::env::var_os("BILATE_DEBUG_OPERATOR").is_some()
-            && (t_s * 1000.0).round() as u64 % 50 == 0
-        {
-            eprintln!(
-                "op t={t_s:.2} {:?} plan=({:+.3},{:+.3},{:+.3}) fix={:+.3} felt_down={:+.3} felt_lat={:+.3} hand_vy={:+.3} force={:+.3?}",
-                self.phase,
-                self.plan.x,
-                self.plan.y,
-                self.plan.z,
-                self.height_fix_m,
-                felt_down,
-                felt_lateral,
-                hand_v.y,
-                force.as_slice()
-            );
-        }
         let plate_a = self.geo.plate_a.center;
         let plate_b = self.geo.plate_b.center;
         let rest_a = plate_a.y + SPOON_THICKNESS_M;
@@ -228,7 +213,7 @@ impl Operator {
             }
             OperatorPhase::Scoop => {
                 correct_height = false;
-                let on_spoon = horizontal(&(seen.food - seen.spoon)) < 0.008;
+                let on_spoon = horizontal(&(seen.food - seen.spoon)) < 0.5 * lip;
                 let pressed = seen.fork.y > seen.food.y;
                 self.timer_s = if on_spoon && pressed { self.timer_s + period_s } else { 0.0 };
                 if self.timer_s > 0.1 + self.reaction_s {
@@ -282,11 +267,14 @@ impl Operator {
                 self.plan = self.phase_p0 + (goal - self.phase_p0) * min_jerk(dt / 0.5);
             }
         }
-        let plan_vy = (self.plan.y - self.last_plan_y) / period_s;
-        self.last_plan_y = self.plan.y;
-        if correct_height && plan_vy.abs() < 0.01 {
-            // Posture control: correct the height error it sees, slowly.
-            self.height_fix_m += HEIGHT_CORRECTION_1_S * (self.plan.y - seen.spoon.y) * period_s;
+        // Posture control: correct the height error it sees (comparing what is seen with
+        // what was planned when it happened), slowly.
+        self.plan_history.rotate_right(1);
+        self.plan_history[0] = self.plan;
+        let planned_then = *self.plan_history.last().unwrap_or(&self.plan);
+        let steady = (planned_then.y - self.plan.y).abs() < 0.002;
+        if correct_height && steady {
+            self.height_fix_m += VISUAL_GAIN_1_S * (planned_then.y - seen.spoon.y) * period_s;
             self.height_fix_m = self.height_fix_m.clamp(-0.03, 0.06);
         }
         let aim = self.plan + Vector3::new(0.0, self.height_fix_m, 0.0);

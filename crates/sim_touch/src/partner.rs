@@ -18,6 +18,8 @@ use crate::{
 const FEEL_DELAY_S: f64 = 0.04;
 /// Admittance of the pressing force: target speed per newton of force error [m/s/N].
 const PRESS_ADMITTANCE_M_S_N: f64 = 0.12;
+/// Felt fork force above which a pushing hand stops advancing [N].
+const PUSH_LIMIT_N: f64 = 2.5;
 /// Push speed while shoving the food onto the spoon [m/s].
 const PUSH_SPEED_M_S: f64 = 0.09;
 
@@ -72,6 +74,7 @@ pub struct Partner {
     transport_radius_m: f64,
     transport_from_rad: f64,
     felt: Vec<f64>,
+    felt_norm: Vec<f64>,
     settled_s: f64,
 }
 
@@ -105,6 +108,7 @@ impl Partner {
             transport_radius_m: 0.0,
             transport_from_rad: 0.0,
             felt: vec![0.0; (FEEL_DELAY_S / 1e-3) as usize + 1],
+            felt_norm: vec![0.0; (FEEL_DELAY_S / 1e-3) as usize + 1],
             settled_s: 0.0,
         }
     }
@@ -144,6 +148,10 @@ impl Partner {
         self.felt.rotate_right(1);
         self.felt[0] = fork_force.y;
         let felt_up = *self.felt.last().unwrap_or(&0.0);
+        self.felt_norm.rotate_right(1);
+        self.felt_norm[0] = fork_force.norm();
+        // Pushes gently: the hand stops advancing while it feels much resistance.
+        let gentle = if *self.felt_norm.last().unwrap_or(&0.0) < PUSH_LIMIT_N { 1.0 } else { 0.0 };
         let seen = sight.at(self.spec.delay_s);
         let spoon_v = sight.velocity(self.spec.delay_s, |s| s.spoon);
         let r = self.food_radius_m;
@@ -180,7 +188,7 @@ impl Partner {
                 let to_spoon = seen.spoon - seen.food;
                 let horiz = Vector3::new(to_spoon.x, 0.0, to_spoon.z);
                 let dir = if horiz.norm() > 1e-6 { horiz / horiz.norm() } else { -e_r(&seen.food) };
-                let step = dir * PUSH_SPEED_M_S * period_s;
+                let step = dir * PUSH_SPEED_M_S * period_s * gentle;
                 self.target += step;
                 self.target.y = seen.food.y.max(seen.spoon.y + r);
                 if horiz.norm() < 0.004 || dt > 1.5 {
@@ -232,11 +240,11 @@ impl Partner {
                         }
                     }
                     PartnerPhase::Transport => {
-                        let resting = (seen.spoon.y - rest_y(plate_b.center.y)).abs() < 0.008
-                            && spoon_v.norm() < 0.03
+                        // Anticipates: starts as the spoon comes down onto plate B.
+                        let coming = seen.spoon.y - rest_y(plate_b.center.y) < 0.012
                             && plate_b.is_over(&seen.spoon);
-                        self.settled_s = if resting { self.settled_s + period_s } else { 0.0 };
-                        if dt > self.transport_s && self.settled_s > 0.1 {
+                        self.settled_s = if coming { self.settled_s + period_s } else { 0.0 };
+                        if dt > self.transport_s && self.settled_s > 0.02 {
                             self.enter(PartnerPhase::Release, t_s, fork);
                         }
                     }
@@ -247,14 +255,14 @@ impl Partner {
                 // Tines behind the food (robot side), then push it outwards off the spoon.
                 let out = e_r(&seen.food);
                 let behind = seen.food - out * beside;
-                self.target = if dt < 0.2 {
+                self.target = if dt < 0.15 {
                     let over = Vector3::new(behind.x, seen.food.y + r + 0.01, behind.z);
-                    self.phase_p0 + (over - self.phase_p0) * min_jerk(dt / 0.2)
-                } else if dt < 0.4 {
+                    self.phase_p0 + (over - self.phase_p0) * min_jerk(dt / 0.15)
+                } else if dt < 0.3 {
                     let over = Vector3::new(behind.x, seen.food.y + r + 0.01, behind.z);
-                    over + (behind - over) * min_jerk((dt - 0.2) / 0.2)
+                    over + (behind - over) * min_jerk((dt - 0.15) / 0.15)
                 } else {
-                    let mut t = self.target + out * PUSH_SPEED_M_S * period_s;
+                    let mut t = self.target + out * 1.3 * PUSH_SPEED_M_S * period_s * gentle;
                     t.y = seen.food.y;
                     t
                 };

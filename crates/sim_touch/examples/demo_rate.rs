@@ -1,0 +1,42 @@
+//! Demonstration success rate of the simulated operator over seeded trials.
+//! `cargo run --release -p sim_touch --example demo_rate -- [4ch|possym] [TRIALS_PER_FOOD]`
+
+use std::collections::BTreeMap;
+
+use bilateral::{ControllerConfig, Mode};
+use sim_touch::{Drive, Scenario, run_trial};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let mode = match args.get(1).map_or("4ch", String::as_str) {
+        "possym" => Mode::TeleopPossym,
+        _ => Mode::Teleop4ch,
+    };
+    let n: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20);
+    let extra = std::env::var("SCN_EXTRA").unwrap_or_default().replace("\\n", "\n");
+    let mut total = 0;
+    let start = std::time::Instant::now();
+    for food in ["salad1", "salad2", "pasta", "orange"] {
+        let text = format!("name = \"{food}\"\n{extra}\n[food]\nname = \"{food}\"\n");
+        let scenario = Scenario::from_toml(&text, "inline").expect("valid scenario");
+        let mut reasons: BTreeMap<String, Vec<u64>> = BTreeMap::new();
+        let mut ok = 0;
+        for seed in 0..n {
+            let s = run_trial(&scenario, Drive::Teleop(mode), seed, &ControllerConfig::default(), None)
+                .expect("trial runs");
+            if s.verdict.success {
+                ok += 1;
+            } else {
+                let r = s.verdict.reason.map_or("?", |r| r.name()).to_owned();
+                reasons.entry(r).or_default().push(seed);
+            }
+        }
+        total += ok;
+        println!("{food:8} {ok}/{n}  failures: {reasons:?}");
+    }
+    println!(
+        "total {total}/{}  ({:.1} ms per trial)",
+        4 * n,
+        start.elapsed().as_secs_f64() * 1000.0 / (4 * n) as f64
+    );
+}
