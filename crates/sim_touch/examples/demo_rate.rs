@@ -16,14 +16,18 @@ fn main() {
     let extra = std::env::var("SCN_EXTRA").unwrap_or_default().replace("\\n", "\n");
     let mut total = 0;
     let start = std::time::Instant::now();
-    for food in ["salad1", "salad2", "pasta", "orange"] {
+    let foods: Vec<String> = std::env::var("FOODS")
+        .map(|f| f.split(',').map(String::from).collect())
+        .unwrap_or_else(|_| ["salad1", "salad2", "pasta", "orange"].map(String::from).to_vec());
+    for food in &foods {
         let text = format!("name = \"{food}\"\n{extra}\n[food]\nname = \"{food}\"\n");
         let scenario = Scenario::from_toml(&text, "inline").expect("valid scenario");
         let mut reasons: BTreeMap<String, Vec<u64>> = BTreeMap::new();
         let mut ok = 0;
         for seed in 0..n {
-            let s = run_trial(&scenario, Drive::Teleop(mode), seed, &ControllerConfig::default(), None)
-                .expect("trial runs");
+            let s =
+                run_trial(&scenario, Drive::Teleop(mode), seed, &ControllerConfig::default(), None)
+                    .expect("trial runs");
             if s.verdict.success {
                 ok += 1;
             } else {

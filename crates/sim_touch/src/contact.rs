@@ -27,12 +27,23 @@ pub const FRICTION_EPS_M_S: f64 = 2e-3;
 /// force `normal_n` and coefficient `mu`; `cap_n` bounds it (reduced mass × |v_t| / h, the
 /// force that stops the slip in one sub-step).
 pub fn friction(mu: f64, normal_n: f64, v_t: &Vector3<f64>, cap_n: f64) -> Vector3<f64> {
+    friction_with_hold(mu, normal_n, 0.0, v_t, cap_n)
+}
+
+/// Friction with an extra holding force `hold_n` while in contact (tines in the food).
+pub fn friction_with_hold(
+    mu: f64,
+    normal_n: f64,
+    hold_n: f64,
+    v_t: &Vector3<f64>,
+    cap_n: f64,
+) -> Vector3<f64> {
     let speed = v_t.norm();
     if speed == 0.0 || normal_n <= 0.0 {
         return Vector3::zeros();
     }
     let reg = speed / (speed * speed + FRICTION_EPS_M_S * FRICTION_EPS_M_S).sqrt();
-    let magnitude = (mu * normal_n * reg).min(cap_n);
+    let magnitude = ((mu * normal_n + hold_n) * reg).min(cap_n);
     -magnitude / speed * v_t
 }
 

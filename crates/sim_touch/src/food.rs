@@ -24,6 +24,9 @@ pub struct FoodParams {
     pub friction: f64,
     /// Coulomb friction coefficient against the fork tines [-] (high where the tines pierce).
     pub fork_friction: f64,
+    /// Lateral hold of the fork's tines once they are in the food [N] (0: they cannot
+    /// pierce it — balls, hard fruit skin). Added to the Coulomb limit at the fork.
+    pub pierce_hold_n: f64,
     /// Total contact force that crushes it [N] (`inf` = not fragile).
     pub crush_force_n: f64,
     /// A ball rolls: its tangential resistance is rolling resistance, not sliding friction.
@@ -39,7 +42,7 @@ impl FoodParams {
     fn new(
         name: &str,
         [mass_kg, radius_m, stiffness_n_m, restitution]: [f64; 4],
-        [friction, fork_friction, crush_force_n]: [f64; 3],
+        [friction, fork_friction, pierce_hold_n, crush_force_n]: [f64; 4],
         rolls: bool,
         trained: bool,
     ) -> Self {
@@ -51,6 +54,7 @@ impl FoodParams {
             restitution,
             friction,
             fork_friction,
+            pierce_hold_n,
             crush_force_n,
             rolls,
             trained,
@@ -62,21 +66,39 @@ impl FoodParams {
         let inf = f64::INFINITY;
         vec![
             // Trained: lettuce lump — light, soft, leafy, pierced by the tines.
-            Self::new("salad1", [0.006, 0.014, 150.0, 0.10], [0.60, 1.20, 6.0], false, true),
+            Self::new("salad1", [0.006, 0.014, 150.0, 0.10], [0.60, 1.20, 0.40, 6.0], false, true),
             // Trained: chopped mixed salad — denser, a little stiffer, bruises at 4 N.
-            Self::new("salad2", [0.010, 0.012, 300.0, 0.15], [0.50, 1.00, 4.0], false, true),
+            Self::new("salad2", [0.010, 0.012, 300.0, 0.15], [0.50, 1.00, 0.40, 4.0], false, true),
             // Trained: pasta — soft, slippery with oil.
-            Self::new("pasta", [0.012, 0.011, 200.0, 0.05], [0.35, 0.90, 8.0], false, true),
+            Self::new("pasta", [0.012, 0.011, 200.0, 0.05], [0.35, 0.90, 0.30, 8.0], false, true),
             // Trained: mandarin orange — the heaviest, firm, some bounce.
-            Self::new("orange", [0.070, 0.022, 3000.0, 0.30], [0.50, 0.70, inf], false, true),
+            Self::new("orange", [0.070, 0.022, 3000.0, 0.30], [0.50, 0.70, 0.10, inf], false, true),
             // Untrained: ping-pong ball — 2.7 g, hard shell, very bouncy, rolls.
-            Self::new("pingpong", [0.0027, 0.020, 2000.0, 0.85], [0.30, 0.30, inf], true, false),
+            Self::new(
+                "pingpong",
+                [0.0027, 0.020, 2000.0, 0.85],
+                [0.30, 0.30, 0.0, inf],
+                true,
+                false,
+            ),
             // Untrained: rubber ball — heavy for its size, bouncy, grippy, rolls.
-            Self::new("rubberball", [0.025, 0.015, 3000.0, 0.80], [0.90, 0.50, inf], true, false),
+            Self::new(
+                "rubberball",
+                [0.025, 0.015, 3000.0, 0.80],
+                [0.90, 0.50, 0.0, inf],
+                true,
+                false,
+            ),
             // Untrained: folded towel handkerchief — very soft, heavily damped.
-            Self::new("towel", [0.015, 0.016, 80.0, 0.00], [0.80, 1.30, inf], false, false),
-            // Untrained: sponge cake — light, soft, fragile (crushes at 1.2 N).
-            Self::new("spongecake", [0.008, 0.018, 100.0, 0.05], [0.70, 1.20, 1.2], false, false),
+            Self::new("towel", [0.015, 0.016, 80.0, 0.00], [0.80, 1.30, 0.50, inf], false, false),
+            // Untrained: sponge cake — light, soft, fragile (crushes at 2.5 N).
+            Self::new(
+                "spongecake",
+                [0.008, 0.018, 100.0, 0.05],
+                [0.70, 1.20, 0.50, 2.5],
+                false,
+                false,
+            ),
         ]
     }
 
@@ -110,6 +132,9 @@ impl FoodParams {
         }
         if !(self.fork_friction.is_finite() && self.fork_friction >= 0.0) {
             return Some(("fork_friction", "must be non-negative"));
+        }
+        if !(self.pierce_hold_n.is_finite() && self.pierce_hold_n >= 0.0) {
+            return Some(("pierce_hold_n", "must be non-negative"));
         }
         if self.crush_force_n.is_nan() || self.crush_force_n <= 0.0 {
             return Some(("crush_force_n", "must be positive (inf = not fragile)"));

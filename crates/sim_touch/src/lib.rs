@@ -10,6 +10,7 @@ pub mod judge;
 pub mod observe;
 pub mod operator;
 pub mod partner;
+pub mod replay;
 pub mod rng;
 pub mod scenario;
 pub mod trial;
@@ -17,6 +18,7 @@ pub mod world;
 
 pub use food::FoodParams;
 pub use judge::{Failure, Verdict};
+pub use replay::{MasterRecorder, ReplayPolicy};
 pub use scenario::{Scenario, ScenarioError};
 pub use trial::{Drive, Policy, PolicyTiming, Sample, TrialSink, TrialSummary, run_trial};
 pub use world::World;

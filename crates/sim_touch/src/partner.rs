@@ -220,13 +220,18 @@ impl Partner {
                         let angle = self.transport_from_rad
                             + (plate_b_angle(&self.geo) - self.transport_from_rad)
                                 * min_jerk(dt / self.transport_s)
-                            + self.pushback(dt);
+                            + self.spec.pushback_rad * self.pushback(dt);
                         let p = self.arc_point(angle, self.transport_radius_m, 0.0);
                         Vector3::new(p.x, 0.0, p.z)
                     }
                     _ => unreachable!("press and transport only"),
                 };
-                self.target = Vector3::new(horizontal.x, self.press_y, horizontal.z);
+                let push_down = if self.phase == PartnerPhase::Transport {
+                    self.spec.pushback_press_m * self.pushback(dt)
+                } else {
+                    0.0
+                };
+                self.target = Vector3::new(horizontal.x, self.press_y - push_down, horizontal.z);
                 match self.phase {
                     PartnerPhase::Press => {
                         let lifted = seen.spoon.y - rest_y(plate_a.center.y) > 0.015;
@@ -285,14 +290,14 @@ impl Partner {
         }
     }
 
-    /// Angle offset of the push-backs at time `dt` into the transport [rad].
+    /// Push-back profile (0..1) at time `dt` into the transport.
     fn pushback(&self, dt: f64) -> f64 {
         self.pushback_at
             .iter()
             .map(|&t0| {
                 let s = (dt - t0) / self.spec.pushback_s;
                 if (0.0..=1.0).contains(&s) {
-                    self.spec.pushback_rad * (std::f64::consts::PI * s).sin().powi(2)
+                    (std::f64::consts::PI * s).sin().powi(2)
                 } else {
                     0.0
                 }

@@ -59,6 +59,8 @@ pub struct FoodSpec {
     pub friction: Option<f64>,
     /// Fork friction [-].
     pub fork_friction: Option<f64>,
+    /// Lateral hold of the fork tines [N].
+    pub pierce_hold_n: Option<f64>,
     /// Crush force [N].
     pub crush_force_n: Option<f64>,
     /// Rolls (ball).
@@ -120,7 +122,7 @@ impl Default for WorldSpec {
             spoon_extension_m: 0.0,
             spoon_flat_radius_m: 0.016,
             spoon_lip_radius_m: 0.030,
-            spoon_lip_slope_rad: 0.52,
+            spoon_lip_slope_rad: 0.35,
             food_offset_m: 0.02,
             food_jitter_m: 0.004,
         }
@@ -155,6 +157,8 @@ pub struct PartnerSpec {
     pub pushback_rad: f64,
     /// Duration of a push-back [s].
     pub pushback_s: f64,
+    /// How far the hand also presses down into the food during a push-back [m].
+    pub pushback_press_m: f64,
 }
 
 impl Default for PartnerSpec {
@@ -172,6 +176,7 @@ impl Default for PartnerSpec {
             pushbacks: 0,
             pushback_rad: 0.12,
             pushback_s: 0.35,
+            pushback_press_m: 0.03,
         }
     }
 }
@@ -308,6 +313,7 @@ impl Scenario {
             ("partner.speed_jitter", self.partner.speed_jitter),
             ("partner.hesitation_s", self.partner.hesitation_s),
             ("partner.pushback_rad", self.partner.pushback_rad),
+            ("partner.pushback_press_m", self.partner.pushback_press_m),
             ("operator.visual_delay_s", self.operator.visual_delay_s),
             ("operator.haptic_delay_s", self.operator.haptic_delay_s),
             ("operator.yield_rad_s_per_n_m", self.operator.yield_rad_s_per_n_m),
@@ -370,6 +376,7 @@ impl FoodSpec {
                     restitution: 0.0,
                     friction: 0.0,
                     fork_friction: 0.0,
+                    pierce_hold_n: 0.0,
                     crush_force_n: f64::INFINITY,
                     rolls: false,
                     trained: false,
@@ -384,6 +391,7 @@ impl FoodSpec {
             restitution: self.restitution.unwrap_or(base.restitution),
             friction: self.friction.unwrap_or(base.friction),
             fork_friction: self.fork_friction.unwrap_or(base.fork_friction),
+            pierce_hold_n: self.pierce_hold_n.unwrap_or(base.pierce_hold_n),
             crush_force_n: self.crush_force_n.unwrap_or(base.crush_force_n),
             rolls: self.rolls.unwrap_or(base.rolls),
             trained: base.trained,

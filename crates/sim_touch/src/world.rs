@@ -6,7 +6,7 @@
 use dynamics::{JointLimits, Plant, PlantOptions, PlantState, PlantStep, ToolOffset, Vector3};
 
 use crate::{
-    contact::{NormalLaw, Profile, friction},
+    contact::{NormalLaw, Profile, friction, friction_with_hold},
     food::FoodParams,
     geometry::{FORK_RADIUS_M, Plate, SPOON_THICKNESS_M, WorldGeometry},
 };
@@ -100,6 +100,9 @@ pub struct PeriodReport {
     pub slave: PlantStep,
     /// Contact forces.
     pub contacts: Contacts,
+    /// True load torque on the slave from its contacts, averaged over the period [N m]
+    /// (what an ideal RFOB would estimate).
+    pub slave_load_n_m: Vector3<f64>,
 }
 
 /// The whole physical world.
@@ -244,8 +247,10 @@ impl World {
         let per_m = self.master_plant.begin_period(&self.master);
         let per_s = self.slave_plant.begin_period(&self.slave);
         let mut contacts = Contacts::default();
+        let mut load = Vector3::zeros();
         for _ in 0..n {
             let (tau_ext_s, on_food, on_fork) = self.contact_forces(&frame, h, &mut contacts);
+            load += tau_ext_s / f64::from(n);
             let tau_ext_m = match &self.master_hand {
                 Some(hand) => -hand.torque(&self.master),
                 None => Vector3::zeros(),
@@ -274,7 +279,7 @@ impl World {
             }
         }
         self.t_s += period_s;
-        PeriodReport { master: out_m, slave: out_s, contacts }
+        PeriodReport { master: out_m, slave: out_s, contacts, slave_load_n_m: load }
     }
 
     /// All contact forces of one sub-step: (slave load torque, force on food, on fork).
@@ -318,7 +323,9 @@ impl World {
             let fnorm = self.food_law.force(r + FORK_RADIUS_M - dist, -rel.dot(&n));
             let vt = rel - rel.dot(&n) * n;
             let mu = reduced(m, self.fork_mass_kg);
-            let force = fnorm * n + friction(fp.fork_friction, fnorm, &vt, mu * vt.norm() / h);
+            let cap = mu * vt.norm() / h;
+            let force =
+                fnorm * n + friction_with_hold(fp.fork_friction, fnorm, fp.pierce_hold_n, &vt, cap);
             on_food += force;
             on_fork -= force;
             contacts.food_fork_n = contacts.food_fork_n.max(fnorm);
