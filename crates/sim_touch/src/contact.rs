@@ -94,6 +94,17 @@ impl Profile {
         Self::new(&[(0.0, 0.0), (radius_m, 0.0), (edge, rim_m), (edge + 0.003, -height_m)])
     }
 
+    /// The highest point (a plate's rim).
+    pub fn peak(&self) -> (f64, f64) {
+        let mut best = self.points[0];
+        for p in &self.points[1..self.len] {
+            if p.1 > best.1 {
+                best = *p;
+            }
+        }
+        best
+    }
+
     /// Height of the last point (a bowl's lip height).
     pub fn last(&self) -> (f64, f64) {
         self.points[self.len - 1]

@@ -20,6 +20,8 @@ pub struct Plate {
     pub profile: Profile,
     /// Flat radius [m].
     pub radius_m: f64,
+    /// Rim height above the surface [m].
+    pub rim_m: f64,
 }
 
 impl Plate {
@@ -104,6 +106,7 @@ impl WorldGeometry {
                 spec.plate_height_m + spec.plate_raise_m,
             ),
             radius_m: spec.plate_radius_m,
+            rim_m: spec.plate_rim_height_m,
         };
         Self {
             slave,
@@ -132,6 +135,11 @@ impl WorldGeometry {
     ) -> (Vector3<f64>, Vector3<f64>) {
         let (s, c) = self.theta3_level_rad.sin_cos();
         (s * normal - c * along, c * normal + s * along)
+    }
+
+    /// Height of the highest fixed surface (a plate's rim) [m].
+    pub fn highest_surface_y(&self) -> f64 {
+        (self.plate_a.center.y + self.plate_a.rim_m).max(self.plate_b.center.y + self.plate_b.rim_m)
     }
 
     /// Angle of a point about the nominal θ1 axis [rad] (what a person sees as "where

@@ -148,6 +148,7 @@ struct SpoonFrame {
     lateral: Vector3<f64>,
     w1: Vector3<f64>,
     w3: Vector3<f64>,
+    spoon_mass_kg: f64,
 }
 
 /// Forces and moments on the spoon accumulated over one sub-step.
@@ -229,6 +230,7 @@ impl World {
             lateral,
             w1: -Vector3::y(),
             w3: along.cross(&normal),
+            spoon_mass_kg: self.spoon_effective_mass_kg(),
         }
     }
 
@@ -384,8 +386,9 @@ impl World {
             lip * f.lateral + lip_h * f.up + under,
             -lip * f.lateral + lip_h * f.up + under,
         ];
-        let spoon_mass = self.spoon_effective_mass_kg();
-        for rel in points {
+        let spoon_mass = f.spoon_mass_kg;
+        let near_plates = c.y - self.geo.highest_surface_y() < 0.03;
+        for rel in points.into_iter().filter(|_| near_plates) {
             let q = c + rel;
             let (force, fnorm) = self.fixed_contacts(&q, &spoon_v(&q), 0.0, spoon_mass, h);
             if fnorm > 0.0 {
@@ -453,9 +456,12 @@ fn bowl_contact(
 ) -> Option<(Vector3<f64>, f64, Vector3<f64>)> {
     let d = p - c;
     let h = d.dot(&f.up);
+    if h > bowl.last().1 + r + 1e-3 || h < -0.01 {
+        return None;
+    }
     let radial = d - h * f.up;
     let rho = radial.norm();
-    if rho > 0.06 || h.abs() > 0.06 {
+    if rho > 0.06 {
         return None;
     }
     let e_rho = if rho > 1e-12 { radial / rho } else { f.out };
@@ -467,10 +473,16 @@ fn bowl_contact(
 
 /// Sphere against a plate: (normal, depth).
 fn plate_contact(plate: &Plate, p: &Vector3<f64>, r: f64) -> Option<(Vector3<f64>, f64)> {
-    let (rho, h, e_rho) = plate.local(p);
-    if rho > plate.radius_m + 0.05 {
+    // Cheap rejection first: well above the rim, or beyond the plate's edge.
+    let d = p - plate.center;
+    if d.y > plate.rim_m + r + 1e-3 {
         return None;
     }
+    let reach = plate.radius_m + 0.02 + r;
+    if d.x * d.x + d.z * d.z > reach * reach {
+        return None;
+    }
+    let (rho, h, e_rho) = plate.local(p);
     let hit = plate.profile.contact(rho, h, r)?;
     Some((hit.n_rho * e_rho + hit.n_h * Vector3::y(), hit.depth_m))
 }
