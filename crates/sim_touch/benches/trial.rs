@@ -16,7 +16,9 @@ fn trial(c: &mut Criterion) {
     group.bench_function("teleop_4ch_salad1", |b| {
         b.iter(|| {
             seed += 1;
-            black_box(run_trial(&scenario, Drive::Teleop(Mode::Teleop4ch), seed, &cfg, None).unwrap())
+            black_box(
+                run_trial(&scenario, Drive::Teleop(Mode::Teleop4ch), seed, &cfg, None).unwrap(),
+            )
         })
     });
     group.finish();

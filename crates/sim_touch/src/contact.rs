@@ -113,7 +113,9 @@ impl Profile {
     /// Contact of a sphere of `radius_m` centred at (ρ, h), if it penetrates from the
     /// body side.
     pub fn contact(&self, rho: f64, h: f64, radius_m: f64) -> Option<ProfileContact> {
-        let mut best: Option<(f64, (f64, f64), (f64, f64))> = None;
+        // (squared distance, closest point, segment's left normal)
+        type Closest = (f64, (f64, f64), (f64, f64));
+        let mut best: Option<Closest> = None;
         for w in self.points[..self.len].windows(2) {
             let (a, b) = (w[0], w[1]);
             let (dx, dh) = (b.0 - a.0, b.1 - a.1);

@@ -7,6 +7,7 @@
 //! - in transport it follows the partner by sight (delayed, extrapolated as a smooth
 //!   motion) and by feel (it yields along the lateral torque it feels: an admittance);
 //! - it corrects height errors it sees (slow integral action, as posture control).
+//!
 //! Under 4ch the handle transmits the slave's reaction; under position-symmetric control
 //! only the position coupling — the same operator then produces different data.
 

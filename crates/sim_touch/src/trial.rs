@@ -344,7 +344,7 @@ pub fn run_trial(
         slave_dtheta1: world.slave.dtheta[0],
         crushed_at_s: world.crushed_at_s,
     });
-    if let Some(s) = sink.as_deref_mut() {
+    if let Some(s) = sink {
         let detail = match verdict.reason {
             None => "success".to_owned(),
             Some(r) => format!("{} at {:.3} s", r.name(), verdict.time_s),

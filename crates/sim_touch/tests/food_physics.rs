@@ -21,14 +21,16 @@ fn tilted(food: &str, tilt_rad: f64, flat: bool) -> (f64, bool) {
     let p = Vector3::new(0.0, geo.plate_a.center.y + 0.04, 0.215 - geo.nominal.l1_m);
     let mut theta = geo.nominal.inverse(&p).unwrap();
     theta[2] = geo.theta3_level_rad + tilt_rad;
-    let mut world = World::new(geo, params.clone(), PlantOptions::default(), theta, theta, p, p, 0.12);
+    let mut world =
+        World::new(geo, params.clone(), PlantOptions::default(), theta, theta, p, p, 0.12);
     let (c, up) = world.spoon();
     world.food.p = c + up * params.radius_m;
     world.fork.p = c + Vector3::new(0.0, 0.2, 0.0); // out of the way
     world.fork_hand.target = world.fork.p;
     let start = world.food.p;
     let (tm, ts) = world.measure();
-    let mut ctl = BilateralController::new(ControllerConfig::default(), Mode::Hold, tm, ts).unwrap();
+    let mut ctl =
+        BilateralController::new(ControllerConfig::default(), Mode::Hold, tm, ts).unwrap();
     ctl.warm_start_gravity();
     let mut off = false;
     for _ in 0..1500 {
