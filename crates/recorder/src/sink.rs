@@ -1,0 +1,521 @@
+//! [`McapSink`]: the synchronous MCAP writer (encode, chunk, compress, rotate).
+
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::write::NoSeek;
+use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::channel::{MESSAGE_ENCODING, SCHEMA_ENCODING, Topic};
+use crate::config::{
+    CONFIG_ATTACHMENT, ConfigError, RUN_METADATA_NAME, RecorderConfig, RunMetadata,
+    SCENARIO_ATTACHMENT, TOML_MEDIA_TYPE,
+};
+use crate::encode;
+use crate::json::JsonBuf;
+use crate::output::{CountingWriter, Opener, file_opener, rotated_path};
+use crate::types::Record;
+
+/// What one written file holds.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct FileSummary {
+    /// The file.
+    pub path: PathBuf,
+    /// Bytes handed to the output [bytes].
+    pub bytes: u64,
+    /// Messages handed to the MCAP writer for this file.
+    pub messages: u64,
+    /// Whether the file was closed with its summary section and footer. `false` after a write
+    /// failure: the file then holds every chunk completed before it; read it with
+    /// [`crate::read_file_tolerant`] or [`crate::recover`] it.
+    pub complete: bool,
+}
+
+/// What a sink wrote over its life (all files of a rotated recording).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Default)]
+pub struct Summary {
+    /// Files in write order.
+    pub files: Vec<FileSummary>,
+    /// Messages per topic name, all files together (every topic listed, zero or not).
+    pub messages_per_topic: BTreeMap<&'static str, u64>,
+    /// Messages, all files together.
+    pub messages: u64,
+    /// Records accepted by [`McapSink::write`] (a device sample is one record, two messages).
+    pub records: u64,
+    /// Bytes, all files together [bytes].
+    pub bytes: u64,
+}
+
+impl Summary {
+    /// Messages written on `topic`.
+    pub fn messages_on(&self, topic: Topic) -> u64 {
+        self.messages_per_topic.get(topic.name()).copied().unwrap_or(0)
+    }
+}
+
+/// Why a sink could not open (or, when rotating, open the next) file.
+#[derive(Debug, Error)]
+pub enum OpenError {
+    /// The configuration or the run metadata is invalid.
+    #[error("invalid recorder configuration: {0}")]
+    Config(#[from] ConfigError),
+    /// The opener could not create the file.
+    #[error("{}: cannot create: {source}", path.display())]
+    Create {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Writing the header, metadata, attachments or channels failed.
+    #[error("{}: cannot write the file header: {source}", path.display())]
+    Header {
+        /// The file.
+        path: PathBuf,
+        /// The MCAP (usually I/O) error.
+        source: McapError,
+    },
+}
+
+/// Why [`McapSink::write`] failed. After any write error the sink is failed for good: later
+/// writes return [`WriteError::AlreadyFailed`], nothing more reaches the file.
+#[derive(Debug, Error)]
+pub enum WriteError {
+    /// Writing a message failed (e.g. ENOSPC while a chunk was flushed).
+    #[error("{}: write failed: {source}", path.display())]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// The MCAP error; I/O errors are `McapError::Io`.
+        source: McapError,
+    },
+    /// Closing the current file for rotation failed.
+    #[error("{}: closing for rotation failed: {source}", path.display())]
+    RotateClose {
+        /// The file being closed.
+        path: PathBuf,
+        /// The MCAP error.
+        source: McapError,
+    },
+    /// Opening the next rotated file failed.
+    #[error("rotation failed: {0}")]
+    RotateOpen(#[source] Box<OpenError>),
+    /// An earlier write failed.
+    #[error("{}: an earlier write failed ({cause}); nothing more is written", path.display())]
+    AlreadyFailed {
+        /// The file that failed.
+        path: PathBuf,
+        /// The first error, as text.
+        cause: String,
+    },
+}
+
+/// Why [`McapSink::finish`] failed. Each variant carries the summary of what was written;
+/// files before the failing one are complete.
+#[derive(Debug, Error)]
+pub enum FinishError {
+    /// Writing the summary section failed.
+    #[error("{}: writing the summary section failed: {source}", path.display())]
+    Summary {
+        /// The file.
+        path: PathBuf,
+        /// The MCAP error.
+        source: McapError,
+        /// What was written.
+        partial: Box<Summary>,
+    },
+    /// Flushing the output failed.
+    #[error("{}: flushing failed: {source}", path.display())]
+    Flush {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+        /// What was written.
+        partial: Box<Summary>,
+    },
+    /// An earlier write failed; the last file has no summary section.
+    #[error("{}: an earlier write failed ({cause}); the file has no summary, recover it", path.display())]
+    EarlierWriteFailed {
+        /// The file.
+        path: PathBuf,
+        /// The first error, as text.
+        cause: String,
+        /// What was written.
+        partial: Box<Summary>,
+    },
+}
+
+impl FinishError {
+    /// The summary of what was written despite the error.
+    pub fn partial_summary(&self) -> &Summary {
+        match self {
+            FinishError::Summary { partial, .. }
+            | FinishError::Flush { partial, .. }
+            | FinishError::EarlierWriteFailed { partial, .. } => partial,
+        }
+    }
+}
+
+type McapWriter = Writer<NoSeek<CountingWriter>>;
+
+/// One open output file.
+struct OpenFile {
+    path: PathBuf,
+    writer: McapWriter,
+    bytes: Arc<AtomicU64>,
+    channel_ids: [u16; Topic::COUNT],
+    messages: u64,
+    first_log_time_ns: Option<u64>,
+}
+
+impl OpenFile {
+    fn summary(&self, complete: bool) -> FileSummary {
+        FileSummary {
+            path: self.path.clone(),
+            bytes: self.bytes.load(Ordering::Relaxed),
+            messages: self.messages,
+            complete,
+        }
+    }
+}
+
+/// Synchronous MCAP writer. Every file starts with the `bilate.run` metadata record, the
+/// `scenario.toml` and `config.toml` attachments and all channels of [`Topic::ALL`]; then
+/// chunks of messages (zstd, [`RecorderConfig::chunk_size_bytes`] uncompressed each); then, on
+/// [`finish`](Self::finish) or rotation, the summary section (schemas, channels, chunk and
+/// metadata/attachment indexes, statistics, CRCs) and footer.
+///
+/// Chunks are assembled in memory and reach the output in one write each, so the output file
+/// only ever ends on a record boundary or inside the chunk being written.
+///
+/// Dropping a sink without [`finish`](Self::finish) still closes the file properly (errors are
+/// then lost).
+pub struct McapSink {
+    base_path: PathBuf,
+    config: RecorderConfig,
+    metadata: RunMetadata,
+    metadata_map: BTreeMap<String, String>,
+    opener: Opener,
+    current: Option<OpenFile>,
+    next_index: u32,
+    closed: Vec<FileSummary>,
+    messages_per_topic: [u64; Topic::COUNT],
+    sequences: [u32; Topic::COUNT],
+    records: u64,
+    buf: JsonBuf,
+    failure: Option<(PathBuf, String)>,
+}
+
+impl McapSink {
+    /// Creates the first file at `path` (or `stem-0000.mcap` beside it when rotation is on)
+    /// with the default file opener.
+    pub fn create(
+        path: impl AsRef<Path>,
+        config: RecorderConfig,
+        metadata: RunMetadata,
+    ) -> Result<Self, OpenError> {
+        Self::create_with_opener(path, config, metadata, file_opener())
+    }
+
+    /// Like [`create`](Self::create), with a custom opener for every file (fault injection,
+    /// in-memory outputs).
+    pub fn create_with_opener(
+        path: impl AsRef<Path>,
+        config: RecorderConfig,
+        metadata: RunMetadata,
+        opener: Opener,
+    ) -> Result<Self, OpenError> {
+        config.validate()?;
+        metadata.validate()?;
+        let metadata_map = metadata.to_metadata_map();
+        let mut sink = Self {
+            base_path: path.as_ref().to_path_buf(),
+            config,
+            metadata,
+            metadata_map,
+            opener,
+            current: None,
+            next_index: 0,
+            closed: Vec::new(),
+            messages_per_topic: [0; Topic::COUNT],
+            sequences: [0; Topic::COUNT],
+            records: 0,
+            buf: JsonBuf::with_capacity(4096),
+            failure: None,
+        };
+        sink.current = Some(sink.open_next()?);
+        Ok(sink)
+    }
+
+    /// The file currently written (the last file after a failure).
+    pub fn current_path(&self) -> Option<&Path> {
+        self.current.as_ref().map(|f| f.path.as_path())
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &RecorderConfig {
+        &self.config
+    }
+
+    /// Whether a write has failed (then nothing more is written).
+    pub fn failed(&self) -> bool {
+        self.failure.is_some()
+    }
+
+    /// Encodes `record` and appends its message(s), rotating first if the current file is
+    /// full. Log and publish time are [`Record::log_time_ns`]; sequence numbers count per
+    /// topic over the whole recording (across rotated files).
+    pub fn write(&mut self, record: &Record) -> Result<(), WriteError> {
+        if let Some((path, cause)) = &self.failure {
+            return Err(WriteError::AlreadyFailed { path: path.clone(), cause: cause.clone() });
+        }
+        let t_ns = record.log_time_ns();
+        if self.needs_rotation(t_ns) {
+            self.rotate()?;
+        }
+        let Self { current, buf, sequences, messages_per_topic, .. } = self;
+        let file = current.as_mut().expect("an open file unless failed");
+        let result = encode::for_each_message(record, buf, |topic, body| {
+            let i = topic.index();
+            let header = MessageHeader {
+                channel_id: file.channel_ids[i],
+                sequence: sequences[i],
+                log_time: t_ns,
+                publish_time: t_ns,
+            };
+            file.writer.write_to_known_channel(&header, body)?;
+            sequences[i] = sequences[i].wrapping_add(1);
+            messages_per_topic[i] += 1;
+            file.messages += 1;
+            file.first_log_time_ns.get_or_insert(t_ns);
+            Ok::<(), McapError>(())
+        });
+        match result {
+            Ok(()) => {
+                self.records += 1;
+                Ok(())
+            }
+            Err(source) => {
+                let path = file.path.clone();
+                self.fail(path.clone(), &source);
+                Err(WriteError::Mcap { path, source })
+            }
+        }
+    }
+
+    /// Closes the current file with its summary section and returns what was written.
+    pub fn finish(mut self) -> Result<Summary, FinishError> {
+        if let Some((path, cause)) = self.failure.clone() {
+            return Err(FinishError::EarlierWriteFailed {
+                path,
+                cause,
+                partial: Box::new(self.summary()),
+            });
+        }
+        let file = self.current.take().expect("an open file unless failed");
+        let path = file.path.clone();
+        match close(file) {
+            Ok(done) => {
+                self.closed.push(done);
+                Ok(self.summary())
+            }
+            Err((done, CloseError::Mcap(source))) => {
+                self.closed.push(done);
+                Err(FinishError::Summary { path, source, partial: Box::new(self.summary()) })
+            }
+            Err((done, CloseError::Flush(source))) => {
+                self.closed.push(done);
+                Err(FinishError::Flush { path, source, partial: Box::new(self.summary()) })
+            }
+        }
+    }
+
+    /// Stops without writing a summary (after a failure): flushes what the output accepts and
+    /// returns what was written. On a healthy sink prefer [`finish`](Self::finish).
+    pub fn abandon(mut self) -> Summary {
+        if let Some(file) = self.current.take() {
+            self.closed.push(salvage(file));
+        }
+        self.summary()
+    }
+
+    /// What was written so far (the current file counts as incomplete until closed).
+    pub fn summary(&self) -> Summary {
+        let mut files = self.closed.clone();
+        if let Some(f) = &self.current {
+            files.push(f.summary(false));
+        }
+        Summary {
+            messages_per_topic: Topic::ALL
+                .iter()
+                .map(|t| (t.name(), self.messages_per_topic[t.index()]))
+                .collect(),
+            messages: self.messages_per_topic.iter().sum(),
+            records: self.records,
+            bytes: files.iter().map(|f| f.bytes).sum(),
+            files,
+        }
+    }
+
+    fn needs_rotation(&self, t_ns: u64) -> bool {
+        let Some(file) = &self.current else {
+            return false;
+        };
+        if file.messages == 0 {
+            return false;
+        }
+        if let Some(max) = self.config.rotate_max_bytes {
+            if file.bytes.load(Ordering::Relaxed) >= max {
+                return true;
+            }
+        }
+        if let (Some(max_ns), Some(first)) =
+            (self.config.rotate_max_duration_ns(), file.first_log_time_ns)
+        {
+            if t_ns.saturating_sub(first) >= max_ns {
+                return true;
+            }
+        }
+        false
+    }
+
+    fn rotate(&mut self) -> Result<(), WriteError> {
+        let file = self.current.take().expect("an open file unless failed");
+        let path = file.path.clone();
+        match close(file) {
+            Ok(done) => self.closed.push(done),
+            Err((done, err)) => {
+                self.closed.push(done);
+                let source = match err {
+                    CloseError::Mcap(e) => e,
+                    CloseError::Flush(e) => McapError::Io(e),
+                };
+                self.failure = Some((path.clone(), source.to_string()));
+                return Err(WriteError::RotateClose { path, source });
+            }
+        }
+        match self.open_next() {
+            Ok(f) => {
+                self.current = Some(f);
+                Ok(())
+            }
+            Err(e) => {
+                let path = rotated_path(&self.base_path, self.next_index.saturating_sub(1));
+                self.failure = Some((path, e.to_string()));
+                Err(WriteError::RotateOpen(Box::new(e)))
+            }
+        }
+    }
+
+    /// Records the failure and salvages the current file (flush what the output accepts).
+    fn fail(&mut self, path: PathBuf, source: &McapError) {
+        self.failure = Some((path, source.to_string()));
+        if let Some(file) = self.current.take() {
+            self.closed.push(salvage(file));
+        }
+    }
+
+    fn open_next(&mut self) -> Result<OpenFile, OpenError> {
+        let path = if self.config.rotates() {
+            rotated_path(&self.base_path, self.next_index)
+        } else {
+            self.base_path.clone()
+        };
+        self.next_index += 1;
+        let out = (self.opener)(&path)
+            .map_err(|source| OpenError::Create { path: path.clone(), source })?;
+        let (counting, bytes) = CountingWriter::new(out);
+        let header = |source| OpenError::Header { path: path.clone(), source };
+        let mut writer =
+            write_options(&self.config).create(NoSeek::new(counting)).map_err(header)?;
+        write_preamble(&mut writer, &self.metadata, &self.metadata_map).map_err(header).map(
+            |channel_ids| OpenFile {
+                path: path.clone(),
+                writer,
+                bytes,
+                channel_ids,
+                messages: 0,
+                first_log_time_ns: None,
+            },
+        )
+    }
+}
+
+fn write_options(config: &RecorderConfig) -> WriteOptions {
+    WriteOptions::new()
+        .compression(config.compress.then_some(Compression::Zstd))
+        .compression_level(config.zstd_level)
+        // Compress on the writer's own thread; no zstd worker threads next to a real-time loop.
+        .compression_threads(0)
+        .chunk_size(Some(config.chunk_size_bytes))
+        // Assemble each chunk in memory and write it whole (no seeking back to patch headers).
+        .disable_seeking(true)
+}
+
+/// Metadata, attachments, schemas and channels; returns the channel id of every topic.
+fn write_preamble(
+    writer: &mut McapWriter,
+    metadata: &RunMetadata,
+    map: &BTreeMap<String, String>,
+) -> Result<[u16; Topic::COUNT], McapError> {
+    writer
+        .write_metadata(&Metadata { name: RUN_METADATA_NAME.to_owned(), metadata: map.clone() })?;
+    for (name, text) in
+        [(SCENARIO_ATTACHMENT, &metadata.scenario_toml), (CONFIG_ATTACHMENT, &metadata.config_toml)]
+    {
+        writer.attach(&Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: name.to_owned(),
+            media_type: TOML_MEDIA_TYPE.to_owned(),
+            data: Cow::Borrowed(text.as_bytes()),
+        })?;
+    }
+    let mut ids = [0u16; Topic::COUNT];
+    let no_metadata = BTreeMap::new();
+    for topic in Topic::ALL {
+        let schema_id = writer.add_schema(
+            topic.schema_name(),
+            SCHEMA_ENCODING,
+            topic.schema_json().as_bytes(),
+        )?;
+        ids[topic.index()] =
+            writer.add_channel(schema_id, topic.name(), MESSAGE_ENCODING, &no_metadata)?;
+    }
+    Ok(ids)
+}
+
+enum CloseError {
+    Mcap(McapError),
+    Flush(std::io::Error),
+}
+
+/// Writes the summary section and footer, then flushes. On error the file is salvaged.
+fn close(mut file: OpenFile) -> Result<FileSummary, (FileSummary, CloseError)> {
+    if let Err(e) = file.writer.finish() {
+        return Err((salvage(file), CloseError::Mcap(e)));
+    }
+    let summary = file.summary(true);
+    let mut out = file.writer.into_inner();
+    match out.flush() {
+        Ok(()) => Ok(FileSummary { bytes: file.bytes.load(Ordering::Relaxed), ..summary }),
+        Err(e) => Err((FileSummary { complete: false, ..summary }, CloseError::Flush(e))),
+    }
+}
+
+/// Takes the output back from a writer that cannot finish and flushes what it accepts; the
+/// chunk in progress (in memory) is lost, everything written before it stays.
+fn salvage(file: OpenFile) -> FileSummary {
+    let summary = file.summary(false);
+    let mut out = file.writer.into_inner();
+    let _ = out.flush();
+    FileSummary { bytes: file.bytes.load(Ordering::Relaxed), ..summary }
+}
