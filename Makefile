@@ -5,9 +5,10 @@ SHELL := /bin/bash
 export CARGO_TERM_COLOR ?= never
 CARGO ?= cargo
 
-.PHONY: test demo setup rust-toolchain build lint rust-test bench clean
+.PHONY: test demo setup rust-toolchain build lint rust-test e2e-test bench clean
 
 include mk/python.mk
+include mk/system.mk
 
 rust-toolchain:
 	@command -v $(CARGO) >/dev/null || { echo "make: cargo not found: install Rust (rustup) first" >&2; exit 2; }
@@ -16,20 +17,30 @@ rust-toolchain:
 
 setup: rust-toolchain venv
 
+# Benchmarks only (cyclictest): `make bench` installs rt-tests, tests do not need it.
+
 build: setup
-	$(CARGO) build --workspace --all-targets
+	$(CARGO) build --all-targets --all-features
 
 lint: setup
 	$(CARGO) fmt --all --check
-	$(CARGO) clippy --workspace --all-targets -- -D warnings
+	$(CARGO) clippy --all-targets --all-features -- -D warnings
 
 rust-test: build
-	$(CARGO) test --workspace
+	$(CARGO) test --all-features
 
-test: lint py-lint rust-test py-test
+# Cross-crate, cross-language end-to-end tests (tests/e2e): the real bilated binary.
+e2e-test: build venv
+	BILATED=$(CURDIR)/target/debug/bilated $(PY) -m pytest -q tests/e2e
 
-bench: setup
+test: lint py-lint rust-test py-test e2e-test
+
+bench: setup system-deps
 	$(CARGO) bench -p bilateral --bench control_step
+	$(CARGO) bench -p sim_touch --bench trial
+	$(CARGO) bench -p recorder --bench record
+	bench/loop_jitter.sh 30 80
+	$(CARGO) bench -p daemon --bench roundtrip
 
 demo: build
 	@echo "bilate: the end-to-end experiment (bilate experiment --quick) is not built yet;"

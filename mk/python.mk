@@ -49,8 +49,8 @@ $(PY_STAMP):
 	echo "venv: ready ($(PY))"
 
 py-lint: venv
-	$(PY) -m ruff check python/
-	$(PY) -m ruff format --check python/
+	$(PY) -m ruff check python/ tests/
+	$(PY) -m ruff format --check python/ tests/
 
 py-format: venv
 	$(PY) -m ruff check --fix python/

@@ -1,6 +1,14 @@
 //! Fixed-size frames exchanged with policy clients over shared memory. `#[repr(C)]`, no
 //! pointers, mirrored field by field by `python/train/bilate/frames.py` (ctypes).
 //! Nine-vectors are ordered θ1..3, θ̇1..3, τ1..3.
+//!
+//! With the `iceoryx2` feature both frames derive iceoryx2's `ZeroCopySend` with the stable
+//! type names `bilate::StateFrame` / `bilate::CommandFrame` (the names the Python mirror's
+//! `type_name()` returns), so Rust and Python clients open the same services.
+
+// The derive expands to `unsafe impl ZeroCopySend for …`: the trait must be in scope.
+#[cfg(feature = "iceoryx2")]
+use iceoryx2::prelude::ZeroCopySend;
 
 /// Flag bits of `StateFrame::flags`.
 pub struct Flags;
@@ -25,6 +33,7 @@ impl Flags {
 /// Daemon → client, once per policy period.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("bilate::StateFrame"))]
 pub struct StateFrame {
     /// Frame sequence number, +1 per policy period.
     pub seq: u64,
@@ -47,6 +56,7 @@ pub struct StateFrame {
 /// Client → daemon: the command answering one state frame.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend), type_name("bilate::CommandFrame"))]
 pub struct CommandFrame {
     /// `StateFrame::seq` this command answers.
     pub seq: u64,

@@ -10,6 +10,8 @@ pub mod judge;
 pub mod observe;
 pub mod operator;
 pub mod partner;
+#[cfg(feature = "record")]
+pub mod record;
 pub mod replay;
 pub mod rng;
 pub mod scenario;

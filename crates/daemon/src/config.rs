@@ -1,0 +1,716 @@
+//! The daemon's TOML configuration: typed tables, every one `deny_unknown_fields`, and a
+//! `validate()` whose errors name the offending key (`loop.period_s`, …).
+//!
+//! ```toml
+//! [loop]       period, start mode, autonomous method, statistics window
+//! [ipc]        iceoryx2 service prefix, policy period, queue sizes
+//! [watchdog]   command staleness (hold / safe stop), accepted sequence window
+//! [rt]         SCHED_FIFO priority, mlockall, CPU affinity
+//! [recording]  where and whether to record, the recorder's own tunables
+//! [controller] bilateral::ControllerConfig (gains, observers, safety limits)
+//! [backend]    which device backend (only `sim`) and its world
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use bilateral::{ControllerConfig, Method, Mode, Staleness};
+use dynamics::{PlantOptions, Vector3};
+use recorder::RecorderConfig;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// The whole daemon configuration (one TOML file).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DaemonConfig {
+    /// The control loop.
+    #[serde(rename = "loop")]
+    pub control: LoopConfig,
+    /// Shared-memory services.
+    pub ipc: IpcConfig,
+    /// Command staleness and frame acceptance.
+    pub watchdog: WatchdogConfig,
+    /// Real-time scheduling.
+    pub rt: RtConfig,
+    /// MCAP recording.
+    pub recording: RecordingConfig,
+    /// The bilateral controller (gains, observers, safety limits).
+    pub controller: ControllerConfig,
+    /// The device backend.
+    pub backend: BackendConfig,
+}
+
+/// Operating mode names as written in configs and control requests.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModeName {
+    /// Both devices hold their position.
+    Hold,
+    /// 4ch bilateral teleoperation.
+    #[serde(rename = "teleop-4ch")]
+    Teleop4ch,
+    /// Position-symmetric teleoperation.
+    TeleopPossym,
+    /// The slave follows commands from shared memory (`loop.method`).
+    Autonomous,
+}
+
+impl ModeName {
+    /// Every mode, in code order (the code is the index).
+    pub const ALL: [ModeName; 4] =
+        [ModeName::Hold, ModeName::Teleop4ch, ModeName::TeleopPossym, ModeName::Autonomous];
+
+    /// The controller mode (autonomous with `method`).
+    pub fn to_mode(self, method: Method) -> Mode {
+        match self {
+            ModeName::Hold => Mode::Hold,
+            ModeName::Teleop4ch => Mode::Teleop4ch,
+            ModeName::TeleopPossym => Mode::TeleopPossym,
+            ModeName::Autonomous => Mode::Autonomous(method),
+        }
+    }
+
+    /// The spelling in configs.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModeName::Hold => "hold",
+            ModeName::Teleop4ch => "teleop-4ch",
+            ModeName::TeleopPossym => "teleop-possym",
+            ModeName::Autonomous => "autonomous",
+        }
+    }
+
+    /// Parses the config spelling.
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.name() == s)
+    }
+
+    /// Code used in control requests (= `Mode::code()` for these four).
+    pub fn code(self) -> u32 {
+        self as u32
+    }
+
+    /// Inverse of [`code`](Self::code).
+    pub fn from_code(code: u32) -> Option<Self> {
+        Self::ALL.get(code as usize).copied()
+    }
+}
+
+/// Method codes used in control requests and status.
+pub fn method_code(method: Method) -> u32 {
+    match method {
+        Method::Sm4ch => 0,
+        Method::Ss4ch => 1,
+        Method::SmWoForce => 2,
+    }
+}
+
+/// Inverse of [`method_code`].
+pub fn method_from_code(code: u32) -> Option<Method> {
+    [Method::Sm4ch, Method::Ss4ch, Method::SmWoForce].get(code as usize).copied()
+}
+
+/// `Method` spelled as `Method::name()` (`sm-4ch`, `ss-4ch`, `sm-wo-force`); bilateral's own
+/// serde spelling (`sm4ch`) differs from the names used on command lines.
+mod method_name {
+    use bilateral::Method;
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+
+    pub const ALL: [Method; 3] = [Method::Sm4ch, Method::Ss4ch, Method::SmWoForce];
+
+    pub fn serialize<S: Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(m.name())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Method, D::Error> {
+        let text = String::deserialize(d)?;
+        ALL.into_iter().find(|m| m.name() == text).ok_or_else(|| {
+            D::Error::custom(format!(
+                "unknown method `{text}`, expected one of `sm-4ch`, `ss-4ch`, `sm-wo-force`"
+            ))
+        })
+    }
+}
+
+/// Parses a method name (`sm-4ch`, `ss-4ch`, `sm-wo-force`).
+pub fn parse_method(name: &str) -> Option<Method> {
+    method_name::ALL.into_iter().find(|m| m.name() == name)
+}
+
+/// `[loop]`: the control loop.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoopConfig {
+    /// Control period [s] (1 kHz: 0.001). Must equal `controller.observer.period_s`.
+    pub period_s: f64,
+    /// Mode at start.
+    pub mode: ModeName,
+    /// Method of the autonomous mode (`sm-4ch`, `ss-4ch`, `sm-wo-force`).
+    #[serde(with = "method_name")]
+    pub method: Method,
+    /// Window of the `/loop_stats` records [s].
+    pub stats_window_s: f64,
+}
+
+impl Default for LoopConfig {
+    fn default() -> Self {
+        Self { period_s: 1e-3, mode: ModeName::Hold, method: Method::Sm4ch, stats_window_s: 1.0 }
+    }
+}
+
+/// `[ipc]`: iceoryx2 services.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IpcConfig {
+    /// Prefix of every service name: `<prefix>state`, `<prefix>command`, `<prefix>control`.
+    pub prefix: String,
+    /// Period of the state frames and of the expected commands [s]; an integer multiple of
+    /// `loop.period_s`, from 1 ms up.
+    pub policy_period_s: f64,
+    /// Command samples the daemon's subscriber buffers; older ones are overwritten (the
+    /// loop takes the latest and counts the rest as superseded).
+    pub command_buffer: usize,
+    /// Most clients (publishers of `command`, subscribers of `state`) at once, dead ones
+    /// included until swept.
+    pub max_clients: usize,
+    /// Run the iceoryx2 ports on an I/O thread (the loop meets it through wait-free rings)
+    /// instead of the loop thread: iceoryx2 0.10 allocates on every publish.
+    pub io_thread: bool,
+    /// How often the I/O thread moves frames [µs].
+    pub io_poll_us: u64,
+}
+
+impl Default for IpcConfig {
+    fn default() -> Self {
+        Self {
+            prefix: "bilate/".into(),
+            policy_period_s: 0.020,
+            command_buffer: 4,
+            max_clients: 8,
+            io_thread: true,
+            io_poll_us: 100,
+        }
+    }
+}
+
+/// `[watchdog]`: when commands count as stale, and which frames are accepted.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WatchdogConfig {
+    /// Command age that puts the slave in hold [s]; default 3 policy periods. The age is
+    /// measured from the time of the state frame the command answers.
+    pub hold_after_s: Option<f64>,
+    /// Command age (silence) that puts both devices in safe stop [s].
+    pub safe_stop_after_s: f64,
+    /// How many of the most recent state frames a command may answer; older `seq`s are
+    /// dropped and counted.
+    pub seq_window: usize,
+}
+
+impl Default for WatchdogConfig {
+    fn default() -> Self {
+        Self { hold_after_s: None, safe_stop_after_s: 1.0, seq_window: 8 }
+    }
+}
+
+impl WatchdogConfig {
+    /// The staleness rule for a policy period.
+    pub fn staleness(&self, policy_period_s: f64) -> Staleness {
+        Staleness {
+            hold_after_s: self.hold_after_s.unwrap_or(3.0 * policy_period_s),
+            safe_stop_after_s: self.safe_stop_after_s,
+        }
+    }
+}
+
+/// `[rt]`: real-time scheduling of the loop thread. Each part is tried; what is not
+/// permitted prints one warning line and the loop runs without it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RtConfig {
+    /// Run the loop thread under SCHED_FIFO.
+    pub sched_fifo: bool,
+    /// SCHED_FIFO priority (1..=99).
+    pub priority: i32,
+    /// Lock all current and future memory (mlockall) so the loop never page-faults.
+    pub lock_memory: bool,
+    /// CPUs the loop thread may run on (empty: any).
+    pub cpu_affinity: Vec<usize>,
+}
+
+impl Default for RtConfig {
+    fn default() -> Self {
+        Self { sched_fifo: true, priority: 80, lock_memory: true, cpu_affinity: Vec::new() }
+    }
+}
+
+/// `[recording]`: MCAP files.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RecordingConfig {
+    /// Record from the first loop iteration.
+    pub start: bool,
+    /// Directory of automatically named files (`<file_prefix>-<unix s>-<pid>-<n>.mcap`).
+    pub dir: PathBuf,
+    /// Stem of automatically named files.
+    pub file_prefix: String,
+    /// Record the world every this many samples (0: never).
+    pub world_every_n: u32,
+    /// The recorder's tunables (queue, chunks, rotation).
+    pub recorder: RecorderConfig,
+}
+
+impl Default for RecordingConfig {
+    fn default() -> Self {
+        Self {
+            start: false,
+            dir: PathBuf::from("recordings"),
+            file_prefix: "bilated".into(),
+            world_every_n: 1,
+            recorder: RecorderConfig::default(),
+        }
+    }
+}
+
+/// Which device backend drives the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BackendKind {
+    /// Two simulated Touch devices in a simulated environment (embedded default).
+    Sim,
+}
+
+/// Which world the simulated devices live in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EnvironmentKind {
+    /// No contact; in teleoperation a simulated operator hand moves the master.
+    FreeSpace,
+}
+
+/// `[backend]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BackendConfig {
+    /// The backend (`sim`).
+    pub kind: BackendKind,
+    /// The simulated devices (`kind = "sim"`).
+    pub sim: SimConfig,
+}
+
+impl Default for BackendConfig {
+    fn default() -> Self {
+        Self { kind: BackendKind::Sim, sim: SimConfig::default() }
+    }
+}
+
+/// `[backend.sim]`: the simulated devices and their world.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// The world (`free-space`).
+    pub environment: EnvironmentKind,
+    /// Initial master angles [rad].
+    pub master_theta0_rad: [f64; 3],
+    /// Initial slave angles [rad].
+    pub slave_theta0_rad: [f64; 3],
+    /// Non-idealities of both plants (Coulomb friction, quantisation, saturation, …).
+    pub plant: PlantOptions,
+    /// The simulated operator's hand on the master (teleoperation modes).
+    pub operator: OperatorConfig,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            environment: EnvironmentKind::FreeSpace,
+            master_theta0_rad: [0.1, 0.6, 0.3],
+            slave_theta0_rad: [0.1, 0.6, 0.3],
+            plant: PlantOptions::default(),
+            operator: OperatorConfig::default(),
+        }
+    }
+}
+
+/// `[backend.sim.operator]`: a hand impedance on the master handle that follows a slow,
+/// smooth joint path `θ0 + A (1 − cos 2πt/T)/2` from where the master was when teleoperation
+/// began (zero velocity at the start).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OperatorConfig {
+    /// Hand stiffness per joint [N m/rad].
+    pub stiffness_n_m_rad: [f64; 3],
+    /// Hand damping per joint [N m s/rad].
+    pub damping_n_m_s: [f64; 3],
+    /// Path amplitude A per joint [rad].
+    pub amplitude_rad: [f64; 3],
+    /// Path period T [s].
+    pub path_period_s: f64,
+}
+
+impl Default for OperatorConfig {
+    fn default() -> Self {
+        Self {
+            stiffness_n_m_rad: [0.4, 0.4, 0.2],
+            damping_n_m_s: [0.01, 0.01, 0.005],
+            amplitude_rad: [0.3, 0.2, 0.2],
+            path_period_s: 4.0,
+        }
+    }
+}
+
+impl SimConfig {
+    /// Initial master angles.
+    pub fn theta_m0(&self) -> Vector3<f64> {
+        Vector3::from(self.master_theta0_rad)
+    }
+    /// Initial slave angles.
+    pub fn theta_s0(&self) -> Vector3<f64> {
+        Vector3::from(self.slave_theta0_rad)
+    }
+}
+
+/// Why a configuration file was refused. Every message names the file and the key.
+#[derive(Debug, Error)]
+pub enum ConfigError {
+    /// The file cannot be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The TOML does not parse or does not fit the schema (unknown key, wrong type).
+    #[error("{}: {message}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// One line naming the key.
+        message: String,
+    },
+    /// A value is out of its range.
+    #[error("{}: `{key}` {reason}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// Dotted key (`loop.period_s`).
+        key: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+/// A value error before the file name is attached.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InvalidValue {
+    /// Dotted key.
+    pub key: String,
+    /// What is wrong.
+    pub reason: String,
+}
+
+fn invalid(key: &str, reason: impl Into<String>) -> InvalidValue {
+    InvalidValue { key: key.into(), reason: reason.into() }
+}
+
+fn positive(key: &str, v: f64) -> Result<(), InvalidValue> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(key, format!("must be a positive finite number, got {v}")))
+    }
+}
+
+impl DaemonConfig {
+    /// Reads, parses and validates a config file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ConfigError::Read { path: path.to_path_buf(), source })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses and validates TOML text (`path` only names the file in errors).
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        let config: DaemonConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: path.to_path_buf(),
+            message: describe_toml_error(text, &e),
+        })?;
+        config.validate().map_err(|e| ConfigError::Invalid {
+            path: path.to_path_buf(),
+            key: e.key,
+            reason: e.reason,
+        })?;
+        Ok(config)
+    }
+
+    /// Policy period in loop periods (≥ 1; validated to be an integer).
+    pub fn policy_every_n(&self) -> u64 {
+        (self.ipc.policy_period_s / self.control.period_s).round().max(1.0) as u64
+    }
+
+    /// The staleness rule in force.
+    pub fn staleness(&self) -> Staleness {
+        self.watchdog.staleness(self.ipc.policy_period_s)
+    }
+
+    /// The resolved configuration as TOML (recorded in every MCAP file).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialise config: {e}\n"))
+    }
+
+    /// Checks every value; the error names the key.
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        let l = &self.control;
+        positive("loop.period_s", l.period_s)?;
+        if l.period_s > 0.1 {
+            return Err(invalid(
+                "loop.period_s",
+                format!("must be at most 0.1 s, got {}", l.period_s),
+            ));
+        }
+        positive("loop.stats_window_s", l.stats_window_s)?;
+        if l.stats_window_s < l.period_s {
+            return Err(invalid("loop.stats_window_s", "must be at least one loop period"));
+        }
+        let i = &self.ipc;
+        if i.prefix.is_empty() || i.prefix.len() > 200 || i.prefix.chars().any(char::is_whitespace)
+        {
+            return Err(invalid("ipc.prefix", "must be 1..=200 characters without spaces"));
+        }
+        positive("ipc.policy_period_s", i.policy_period_s)?;
+        let ratio = i.policy_period_s / l.period_s;
+        if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0) {
+            return Err(invalid(
+                "ipc.policy_period_s",
+                format!(
+                    "must be an integer multiple of loop.period_s ({} s), got {}",
+                    l.period_s, i.policy_period_s
+                ),
+            ));
+        }
+        if !(1..=64).contains(&i.command_buffer) {
+            return Err(invalid(
+                "ipc.command_buffer",
+                format!("must be in 1..=64, got {}", i.command_buffer),
+            ));
+        }
+        if !(1..=64).contains(&i.max_clients) {
+            return Err(invalid(
+                "ipc.max_clients",
+                format!("must be in 1..=64, got {}", i.max_clients),
+            ));
+        }
+        if !(10..=10_000).contains(&i.io_poll_us) {
+            return Err(invalid(
+                "ipc.io_poll_us",
+                format!("must be in 10..=10000, got {}", i.io_poll_us),
+            ));
+        }
+        let w = &self.watchdog;
+        let hold = w.hold_after_s.unwrap_or(3.0 * i.policy_period_s);
+        positive("watchdog.hold_after_s", hold)?;
+        positive("watchdog.safe_stop_after_s", w.safe_stop_after_s)?;
+        if w.safe_stop_after_s < hold {
+            return Err(invalid(
+                "watchdog.safe_stop_after_s",
+                format!("must be at least watchdog.hold_after_s ({hold} s)"),
+            ));
+        }
+        if !(1..=64).contains(&w.seq_window) {
+            return Err(invalid(
+                "watchdog.seq_window",
+                format!("must be in 1..=64, got {}", w.seq_window),
+            ));
+        }
+        let r = &self.rt;
+        if !(1..=99).contains(&r.priority) {
+            return Err(invalid("rt.priority", format!("must be in 1..=99, got {}", r.priority)));
+        }
+        if let Some(cpu) = r.cpu_affinity.iter().find(|c| **c >= libc::CPU_SETSIZE as usize) {
+            return Err(invalid("rt.cpu_affinity", format!("CPU {cpu} is out of range")));
+        }
+        if self.recording.file_prefix.is_empty() || self.recording.file_prefix.contains('/') {
+            return Err(invalid("recording.file_prefix", "must be a non-empty file name stem"));
+        }
+        self.recording.recorder.validate().map_err(|e| {
+            let text = e.to_string();
+            let field = text.split_whitespace().next().unwrap_or("recorder").to_string();
+            invalid(
+                &format!("recording.{field}"),
+                text.trim_start_matches(&field).trim().to_string(),
+            )
+        })?;
+        self.controller.validate().map_err(|e| {
+            let text = e.to_string();
+            // bilateral's messages start with the key (`controller.gains …`, `observer.… …`).
+            let first = text.split_whitespace().next().unwrap_or("controller").to_string();
+            let key = if first.starts_with("controller.") {
+                first.clone()
+            } else if first.starts_with("observer.") {
+                format!("controller.{first}")
+            } else {
+                "controller".to_string()
+            };
+            invalid(&key, text.trim_start_matches(&first).trim().to_string())
+        })?;
+        let obs = self.controller.observer.period_s;
+        if (obs - l.period_s).abs() > 1e-12 {
+            return Err(invalid(
+                "controller.observer.period_s",
+                format!("({obs} s) must equal loop.period_s ({} s)", l.period_s),
+            ));
+        }
+        let sim = &self.backend.sim;
+        for (key, v) in [
+            ("backend.sim.master_theta0_rad", sim.master_theta0_rad),
+            ("backend.sim.slave_theta0_rad", sim.slave_theta0_rad),
+        ] {
+            let t = Vector3::from(v);
+            if !t.iter().all(|x| x.is_finite()) || !self.controller.safety.joint_limits.contains(&t)
+            {
+                return Err(invalid(key, format!("{v:?} is outside the joint limits")));
+            }
+        }
+        if sim.plant.substeps == 0 || sim.plant.substeps > 1000 {
+            return Err(invalid("backend.sim.plant.substeps", "must be in 1..=1000"));
+        }
+        let op = &sim.operator;
+        positive("backend.sim.operator.path_period_s", op.path_period_s)?;
+        for (key, v) in [
+            ("backend.sim.operator.stiffness_n_m_rad", op.stiffness_n_m_rad),
+            ("backend.sim.operator.damping_n_m_s", op.damping_n_m_s),
+            ("backend.sim.operator.amplitude_rad", op.amplitude_rad),
+        ] {
+            if !v.iter().all(|x| x.is_finite() && *x >= 0.0) {
+                return Err(invalid(key, format!("must be finite and non-negative, got {v:?}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One line naming the key of a TOML/serde error: `unknown field `perod_s` in [loop]`, or
+/// `` `loop.period_s`: invalid type: … ``.
+pub fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
+    let message = e.message().lines().next().unwrap_or("invalid TOML").trim().to_string();
+    let Some(span) = e.span() else { return message };
+    let start = span.start.min(text.len());
+    let before = &text[..start];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line =
+        &text[line_start..text[line_start..].find('\n').map_or(text.len(), |i| line_start + i)];
+    let table = before[..line_start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
+        .filter(|_| !line.trim_start().starts_with('['));
+    if message.starts_with("unknown field") {
+        let short = message.split(", expected").next().unwrap_or(&message).to_string();
+        return match table {
+            Some(t) => format!("{short} in [{t}]"),
+            None if line.trim_start().starts_with('[') => format!("{short} in {}", line.trim()),
+            None => format!("{short} at the top level"),
+        };
+    }
+    let key = line.split_once('=').map(|(k, _)| k.trim().trim_matches('"').to_string());
+    match (table, key) {
+        (Some(t), Some(k)) if !line.trim_start().starts_with('[') => {
+            format!("`{t}.{k}`: {message}")
+        }
+        (None, Some(k)) if !line.trim_start().starts_with('[') => format!("`{k}`: {message}"),
+        _ => format!("{message} (line {})", before.matches('\n').count() + 1),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<DaemonConfig, String> {
+        DaemonConfig::parse(text, Path::new("x.toml")).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn an_empty_file_is_the_default_configuration() {
+        let c = parse("").unwrap();
+        assert_eq!(c, DaemonConfig::default());
+        assert_eq!(c.policy_every_n(), 20);
+        assert_eq!(c.staleness().hold_after_s, 0.060);
+    }
+
+    #[test]
+    fn an_unknown_key_is_named_with_its_table() {
+        let e = parse("[loop]\nperod_s = 0.001\n").unwrap_err();
+        assert_eq!(e, "x.toml: unknown field `perod_s` in [loop]");
+        let e = parse("[backend.sim.operator]\nstiff = 1\n").unwrap_err();
+        assert_eq!(e, "x.toml: unknown field `stiff` in [backend.sim.operator]");
+        let e = parse("bogus = 1\n").unwrap_err();
+        assert_eq!(e, "x.toml: unknown field `bogus` at the top level");
+    }
+
+    #[test]
+    fn a_wrong_type_names_the_dotted_key() {
+        let e = parse("[ipc]\npolicy_period_s = \"fast\"\n").unwrap_err();
+        assert!(e.starts_with("x.toml: `ipc.policy_period_s`: invalid type"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_values_name_their_key() {
+        let cases = [
+            ("[loop]\nperiod_s = 0.0\n", "`loop.period_s`"),
+            ("[ipc]\npolicy_period_s = 0.0105\n", "`ipc.policy_period_s`"),
+            ("[ipc]\nprefix = \"\"\n", "`ipc.prefix`"),
+            ("[watchdog]\nsafe_stop_after_s = 0.01\n", "`watchdog.safe_stop_after_s`"),
+            ("[rt]\npriority = 0\n", "`rt.priority`"),
+            ("[controller.gains]\nkp_1_s2 = -1.0\n", "`controller.gains`"),
+            ("[controller.observer]\ng_dob_rad_s = 900.0\n", "`controller.observer.g_dob_rad_s`"),
+            ("[loop]\nperiod_s = 0.002\n", "`controller.observer.period_s`"),
+            (
+                "[backend.sim]\nslave_theta0_rad = [2.0, 0.5, 0.5]\n",
+                "`backend.sim.slave_theta0_rad`",
+            ),
+            ("[recording.recorder]\nqueue_capacity = 1\n", "`recording.recorder.queue_capacity`"),
+        ];
+        for (text, key) in cases {
+            let e = parse(text).unwrap_err();
+            assert!(e.starts_with(&format!("x.toml: {key}")), "{text:?} → {e}");
+        }
+    }
+
+    #[test]
+    fn modes_and_methods_use_their_command_line_spelling() {
+        let c = parse("[loop]\nmode = \"teleop-4ch\"\nmethod = \"ss-4ch\"\n").unwrap();
+        assert_eq!((c.control.mode, c.control.method), (ModeName::Teleop4ch, Method::Ss4ch));
+        let text = c.to_toml();
+        assert!(
+            text.contains("mode = \"teleop-4ch\"") && text.contains("method = \"ss-4ch\""),
+            "{text}"
+        );
+        let e = parse("[loop]\nmethod = \"sm4ch\"\n").unwrap_err();
+        assert!(e.starts_with("x.toml: `loop.method`: unknown method `sm4ch`"), "{e}");
+        for m in ModeName::ALL {
+            assert_eq!(ModeName::parse(m.name()), Some(m));
+            assert_eq!(ModeName::from_code(m.code()), Some(m));
+            assert_eq!(m.to_mode(Method::Sm4ch).code(), m.code(), "codes match Mode::code()");
+        }
+    }
+
+    #[test]
+    fn policy_periods_down_to_one_loop_period_are_accepted() {
+        let c = parse("[ipc]\npolicy_period_s = 0.001\n").unwrap();
+        assert_eq!(c.policy_every_n(), 1);
+        assert_eq!(c.staleness().hold_after_s, 0.003);
+    }
+
+    #[test]
+    fn the_resolved_config_round_trips_through_toml() {
+        let mut c = DaemonConfig::default();
+        c.control.mode = ModeName::Autonomous;
+        c.backend.sim.plant = PlantOptions::realistic();
+        let back = parse(&c.to_toml()).unwrap();
+        assert_eq!(back, c);
+    }
+}

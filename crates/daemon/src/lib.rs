@@ -1,0 +1,20 @@
+//! `daemon`: the library behind `bilated`, the real-time process of bilate. It owns the 1 kHz
+//! loop on an absolute-deadline timer ([`rt_loop`]), the injected clock ([`clock`]), the
+//! typed TOML configuration ([`config`]), the iceoryx2 services and their payloads ([`ipc`],
+//! [`control`]), the command watchdog ([`watchdog`]), timing statistics ([`stats`]), systemd
+//! notification ([`notify`]), real-time set-up ([`rt`]), signal handling ([`signals`]) and
+//! the device backends ([`backend`]); the subcommands live in `cmd_*` modules of the binary.
+
+pub mod backend;
+pub mod clock;
+pub mod config;
+pub mod control;
+pub mod events;
+pub mod ipc;
+pub mod notify;
+pub mod rt;
+pub mod rt_loop;
+pub mod signals;
+pub mod stats;
+pub mod supervisor;
+pub mod watchdog;

@@ -1,0 +1,492 @@
+//! The daemon's process structure around the loop. Two threads:
+//!
+//! - `bilated-rt`: real-time set-up ([`rt::apply`]), its own iceoryx2 node with the `state`
+//!   publisher and `command` subscriber, the backend, the controller, then [`RtLoop::run`].
+//! - the calling thread (control, normal priority): sweeps stale iceoryx2 resources of dead
+//!   nodes (at start and every few seconds), serves `<prefix>control`, opens and closes
+//!   recordings (disk work never happens on the loop thread), refills the event-string
+//!   pool, and talks to systemd (`READY=1` after the first loop iteration, `WATCHDOG=1` only
+//!   while iterations progress, `STOPPING=1`).
+//!
+//! The two meet only through wait-free SPSC rings (the mailbox) and atomics.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::thread;
+use std::time::{Duration, Instant};
+
+use bilateral::{BilateralController, ControllerConfigError};
+use recorder::{RecordSink, Recorder, RecorderReport, RunMetadata, StartError};
+use thiserror::Error;
+
+use crate::backend;
+use crate::clock::MonotonicClock;
+use crate::config::{DaemonConfig, ModeName, method_from_code};
+use crate::control::{ControlError, ControlRequest, ControlResponse, LoopStatus, RequestKind};
+use crate::events::{self, EventPoolFiller};
+use crate::ipc::{
+    self, ControlServer, IceoryxPolicyIo, IpcError, PolicyIo, SweepReport, ThreadedPolicyIo,
+};
+use crate::notify::{self, Notifier};
+use crate::rt::{self, RtReport};
+use crate::rt_loop::{
+    self, LoopOutcome, LoopReply, LoopRequest, LoopSettings, LoopShared, MailboxClient, RtLoop,
+};
+use crate::watchdog::CommandGate;
+
+/// Why the daemon could not run.
+#[derive(Debug, Error)]
+pub enum RunError {
+    /// iceoryx2 set-up failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// The first recording could not start.
+    #[error("{}: cannot start recording: {source}", path.display())]
+    Recorder {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: StartError,
+    },
+    /// The recording directory cannot be created.
+    #[error("{}: cannot create the recording directory: {source}", path.display())]
+    RecordingDir {
+        /// The directory.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The controller refused its configuration.
+    #[error(transparent)]
+    Controller(#[from] ControllerConfigError),
+    /// The loop thread could not be spawned.
+    #[error("cannot spawn the loop thread: {0}")]
+    Spawn(#[source] std::io::Error),
+    /// The loop thread panicked (a bug).
+    #[error("the loop thread panicked")]
+    LoopPanicked,
+}
+
+/// How long to run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Stop after this many seconds of loop time (iterations = duration / period).
+    pub duration_s: Option<f64>,
+}
+
+/// One closed recording.
+#[derive(Debug)]
+pub struct RecordingReport {
+    /// The file (the first one, for a rotated set).
+    pub path: PathBuf,
+    /// What the recorder says.
+    pub report: Option<RecorderReport>,
+}
+
+/// What a run did.
+#[derive(Debug)]
+pub struct RunReport {
+    /// The loop's outcome.
+    pub outcome: LoopOutcome,
+    /// Recordings closed during and at the end of the run.
+    pub recordings: Vec<RecordingReport>,
+    /// Dead iceoryx2 nodes swept at start.
+    pub sweep: SweepReport,
+    /// Real-time set-up.
+    pub rt: RtReport,
+}
+
+struct Recording {
+    recorder: Recorder,
+    path: PathBuf,
+}
+
+struct Control<'a> {
+    config: &'a DaemonConfig,
+    mailbox: MailboxClient,
+    shared: Arc<LoopShared>,
+    recording: Option<Recording>,
+    closed: Vec<RecordingReport>,
+    file_counter: u32,
+    stale_replies: usize,
+    last_status: LoopStatus,
+}
+
+/// Runs the daemon until `stop` is set (SIGTERM/SIGINT) or the duration is over.
+pub fn run(
+    config: &DaemonConfig,
+    options: &RunOptions,
+    stop: &'static AtomicBool,
+) -> Result<RunReport, RunError> {
+    let ctl_node = ipc::node(&format!("bilated-{}", std::process::id()))?;
+    let sweep = ipc::sweep_dead_nodes(&ctl_node);
+    if sweep.dead > 0 {
+        eprintln!(
+            "bilated: removed the stale iceoryx2 resources of {} dead node(s) ({} could not be removed)",
+            sweep.cleaned, sweep.failed
+        );
+    }
+    let server = ControlServer::open(ctl_node, &config.ipc.prefix)?;
+    let (mailbox, mailbox_client) = rt_loop::mailbox();
+    let shared = Arc::new(LoopShared::default());
+    let (pool, mut filler) = events::pool(64);
+    let mut control = Control {
+        config,
+        mailbox: mailbox_client,
+        shared: Arc::clone(&shared),
+        recording: None,
+        closed: Vec::new(),
+        file_counter: 0,
+        stale_replies: 0,
+        last_status: LoopStatus::default(),
+    };
+    let mut first_sink = None;
+    if config.recording.start {
+        let (recording, sink) = control.open_recording(None)?;
+        control.recording = Some(recording);
+        first_sink = Some(sink);
+    }
+
+    let period_s = config.control.period_s;
+    let max_iterations = options.duration_s.map(|d| (d / period_s).round().max(0.0) as u64);
+    let (ready_tx, ready_rx) = mpsc::channel::<Result<RtReport, RunError>>();
+    let loop_config = config.clone();
+    let loop_shared = Arc::clone(&shared);
+    let handle = thread::Builder::new()
+        .name("bilated-rt".into())
+        .stack_size(4 << 20)
+        .spawn(move || -> Option<(LoopOutcome, Option<RecordSink>)> {
+            let rt_report = rt::apply(&loop_config.rt);
+            let built = build_loop(&loop_config, mailbox, pool, first_sink, loop_shared);
+            let mut rt_loop = match built {
+                Ok(l) => l,
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e));
+                    return None;
+                }
+            };
+            let _ = ready_tx.send(Ok(rt_report));
+            let outcome = rt_loop.run(&mut MonotonicClock, stop, max_iterations);
+            Some((outcome, rt_loop.take_sink()))
+        })
+        .map_err(RunError::Spawn)?;
+    let rt_report = match ready_rx.recv() {
+        Ok(Ok(r)) => r,
+        Ok(Err(e)) => {
+            let _ = handle.join();
+            control.finish_recording();
+            return Err(e);
+        }
+        Err(_) => return Err(RunError::LoopPanicked),
+    };
+    for w in &rt_report.warnings {
+        eprintln!("{w}");
+    }
+
+    control.serve(&server, &mut filler, &handle);
+
+    let joined = handle.join().map_err(|_| RunError::LoopPanicked)?;
+    let (outcome, sink) = joined.ok_or(RunError::LoopPanicked)?;
+    control.drain_replies();
+    drop(sink);
+    control.finish_recording();
+    Ok(RunReport { outcome, recordings: control.closed, sweep, rt: rt_report })
+}
+
+fn build_loop(
+    config: &DaemonConfig,
+    mailbox: rt_loop::Mailbox,
+    pool: events::EventPool,
+    sink: Option<RecordSink>,
+    shared: Arc<LoopShared>,
+) -> Result<RtLoop, RunError> {
+    let node_name = format!("bilated-rt-{}", std::process::id());
+    let io: Box<dyn PolicyIo> = if config.ipc.io_thread {
+        let poll = Duration::from_micros(config.ipc.io_poll_us);
+        Box::new(ThreadedPolicyIo::spawn(&config.ipc, &node_name, poll)?)
+    } else {
+        Box::new(IceoryxPolicyIo::open(&config.ipc, &node_name)?)
+    };
+    let mut backend = backend::build(&config.backend);
+    let (theta_m, theta_s) = backend.measure();
+    let l = &config.control;
+    let mode = l.mode.to_mode(l.method);
+    let mut controller = BilateralController::new(config.controller, mode, theta_m, theta_s)?;
+    controller.warm_start_gravity();
+    let gate =
+        CommandGate::new(config.controller.safety, config.staleness(), config.watchdog.seq_window);
+    let period_ns = (l.period_s * 1e9).round() as u64;
+    let settings = LoopSettings {
+        period_ns,
+        policy_every_n: config.policy_every_n(),
+        stats_every_n: ((l.stats_window_s / l.period_s).round() as u64).max(1),
+        world_every_n: u64::from(config.recording.world_every_n),
+        mode: l.mode,
+        method: l.method,
+        max_commands_per_iteration: config.ipc.command_buffer + 2,
+    };
+    Ok(RtLoop::new(settings, backend, controller, gate, io, Some(mailbox), pool, sink, shared))
+}
+
+/// The run metadata written into every recording.
+pub fn run_metadata(config: &DaemonConfig) -> RunMetadata {
+    let l = &config.control;
+    let sim = &config.backend.sim;
+    let environment = toml::to_string(&sim.environment).unwrap_or_default();
+    RunMetadata {
+        seed: 0,
+        method: if l.mode == ModeName::Autonomous { l.method.name().into() } else { String::new() },
+        mode: l.mode.name().into(),
+        scenario_name: format!("sim/{}", environment.trim().trim_matches('"')),
+        code_version: env!("CARGO_PKG_VERSION").into(),
+        period_s: l.period_s,
+        scenario_toml: toml::to_string(&config.backend).unwrap_or_default(),
+        config_toml: config.to_toml(),
+        extra: [
+            ("ipc_prefix".to_string(), config.ipc.prefix.clone()),
+            ("host".to_string(), "bilated".to_string()),
+        ]
+        .into(),
+    }
+}
+
+impl Control<'_> {
+    fn open_recording(
+        &mut self,
+        path: Option<PathBuf>,
+    ) -> Result<(Recording, RecordSink), RunError> {
+        let rec = &self.config.recording;
+        let path = match path {
+            Some(p) => p,
+            None => {
+                std::fs::create_dir_all(&rec.dir)
+                    .map_err(|source| RunError::RecordingDir { path: rec.dir.clone(), source })?;
+                let unix_s = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_secs());
+                self.file_counter += 1;
+                rec.dir.join(format!(
+                    "{}-{unix_s}-{}-{}.mcap",
+                    rec.file_prefix,
+                    std::process::id(),
+                    self.file_counter
+                ))
+            }
+        };
+        let (recorder, sink) =
+            Recorder::start(&path, rec.recorder.clone(), run_metadata(self.config))
+                .map_err(|source| RunError::Recorder { path: path.clone(), source })?;
+        Ok((Recording { recorder, path }, sink))
+    }
+
+    fn finish_recording(&mut self) {
+        if let Some(Recording { recorder, path }) = self.recording.take() {
+            let report = recorder.finish().ok();
+            self.closed.push(RecordingReport { path, report });
+        }
+    }
+
+    fn loop_alive(&self) -> bool {
+        !self.shared.done.load(Ordering::Acquire)
+    }
+
+    fn drain_replies(&mut self) {
+        while let Ok(reply) = self.mailbox.replies.pop() {
+            drop(reply.sink);
+        }
+    }
+
+    /// Sends one request to the loop and waits (bounded) for its reply.
+    fn ask(&mut self, request: LoopRequest) -> LoopReply {
+        let not_responding =
+            |status| LoopReply { error: ControlError::LoopNotResponding, status, sink: None };
+        if !self.loop_alive() {
+            if let LoopRequest::Attach { sink, .. } = request {
+                return LoopReply { sink: Some(sink), ..not_responding(self.last_status) };
+            }
+            return not_responding(self.last_status);
+        }
+        if let Err(rtrb::PushError::Full(request)) = self.mailbox.requests.push(request) {
+            if let LoopRequest::Attach { sink, .. } = request {
+                return LoopReply { sink: Some(sink), ..not_responding(self.last_status) };
+            }
+            return not_responding(self.last_status);
+        }
+        let start = Instant::now();
+        loop {
+            match self.mailbox.replies.pop() {
+                Ok(reply) if self.stale_replies > 0 => {
+                    self.stale_replies -= 1;
+                    drop(reply.sink);
+                }
+                Ok(reply) => {
+                    self.last_status = reply.status;
+                    return reply;
+                }
+                Err(_) if start.elapsed() > Duration::from_secs(2) => {
+                    self.stale_replies += 1;
+                    return not_responding(self.last_status);
+                }
+                Err(_) => thread::sleep(Duration::from_micros(200)),
+            }
+        }
+    }
+
+    fn respond(&mut self, request: &ControlRequest) -> ControlResponse {
+        let reply = |error, status, text: &str| ControlResponse::new(error, status, text);
+        let Some(kind) = RequestKind::from_code(request.kind) else {
+            let r = self.ask(LoopRequest::Status);
+            return reply(ControlError::UnknownRequest, r.status, "unknown request kind");
+        };
+        match kind {
+            RequestKind::Status => {
+                let r = self.ask(LoopRequest::Status);
+                reply(r.error, r.status, "")
+            }
+            RequestKind::SetMode => {
+                let mode = ModeName::from_code(request.arg);
+                let method = method_from_code(request.arg2);
+                match (mode, method) {
+                    (Some(mode), Some(method)) => {
+                        let r = self.ask(LoopRequest::SetMode(mode, method));
+                        reply(r.error, r.status, mode.name())
+                    }
+                    _ => {
+                        let r = self.ask(LoopRequest::Status);
+                        reply(ControlError::BadArgument, r.status, "bad mode or method code")
+                    }
+                }
+            }
+            RequestKind::EStop => {
+                let r = self.ask(LoopRequest::EStop);
+                reply(r.error, r.status, "emergency stop latched")
+            }
+            RequestKind::ResetEstop => {
+                let r = self.ask(LoopRequest::ResetEstop);
+                reply(r.error, r.status, "")
+            }
+            RequestKind::StartRecording => self.start_recording(request),
+            RequestKind::StopRecording => {
+                let r = self.ask(LoopRequest::Detach);
+                drop(r.sink);
+                if r.error != ControlError::None {
+                    return reply(r.error, r.status, "not recording");
+                }
+                self.finish_recording();
+                let text = match self.closed.last() {
+                    Some(RecordingReport { path, report: Some(rep) }) => {
+                        format!(
+                            "{}: {} messages, {} dropped",
+                            path.display(),
+                            rep.summary.messages,
+                            rep.dropped_records
+                        )
+                    }
+                    Some(RecordingReport { path, report: None }) => {
+                        format!("{}: writer failed", path.display())
+                    }
+                    None => String::new(),
+                };
+                reply(ControlError::None, r.status, &text)
+            }
+        }
+    }
+
+    fn start_recording(&mut self, request: &ControlRequest) -> ControlResponse {
+        if self.recording.is_some() {
+            let r = self.ask(LoopRequest::Status);
+            return ControlResponse::new(
+                ControlError::AlreadyRecording,
+                r.status,
+                "already recording",
+            );
+        }
+        let path = match request.text() {
+            Some("") => None,
+            Some(p) => Some(PathBuf::from(p)),
+            None => {
+                let r = self.ask(LoopRequest::Status);
+                return ControlResponse::new(
+                    ControlError::BadArgument,
+                    r.status,
+                    "path is not UTF-8",
+                );
+            }
+        };
+        let (recording, sink) = match self.open_recording(path) {
+            Ok(x) => x,
+            Err(e) => {
+                let r = self.ask(LoopRequest::Status);
+                return ControlResponse::new(
+                    ControlError::RecorderFailed,
+                    r.status,
+                    &e.to_string(),
+                );
+            }
+        };
+        let text = recording.path.display().to_string();
+        let detail = format!("recording started: {text}");
+        self.recording = Some(recording);
+        let r = self.ask(LoopRequest::Attach { sink, detail });
+        if r.error != ControlError::None {
+            drop(r.sink);
+            self.finish_recording();
+            return ControlResponse::new(r.error, r.status, "the loop refused the recording");
+        }
+        ControlResponse::new(ControlError::None, r.status, &text)
+    }
+
+    /// Serves control requests and systemd until the loop ends.
+    fn serve<T>(
+        &mut self,
+        server: &ControlServer,
+        filler: &mut EventPoolFiller,
+        handle: &thread::JoinHandle<T>,
+    ) {
+        let notifier = match Notifier::from_env() {
+            Ok(n) => n,
+            Err(e) => {
+                eprintln!(
+                    "bilated: warning: NOTIFY_SOCKET unusable ({e}); no systemd notifications"
+                );
+                None
+            }
+        };
+        let watchdog = notify::watchdog_interval();
+        let mut ready_sent = false;
+        let mut last_ping = Instant::now();
+        let mut pinged_at_iteration = 0;
+        let mut last_sweep = Instant::now();
+        while self.loop_alive() && !handle.is_finished() {
+            if !ready_sent && self.shared.running.load(Ordering::Acquire) {
+                ready_sent = true;
+                if let Some(n) = &notifier {
+                    let _ = n.send("READY=1\nSTATUS=loop running");
+                }
+            }
+            if let (Some(n), Some(interval)) = (&notifier, watchdog) {
+                let iterations = self.shared.iterations.load(Ordering::Acquire);
+                if ready_sent
+                    && last_ping.elapsed() >= interval / 2
+                    && iterations > pinged_at_iteration
+                {
+                    let _ = n.send("WATCHDOG=1");
+                    pinged_at_iteration = iterations;
+                    last_ping = Instant::now();
+                }
+            }
+            server.poll(|request| self.respond(request));
+            filler.refill();
+            if last_sweep.elapsed() >= Duration::from_secs(2) {
+                ipc::sweep_dead_nodes(server.node());
+                last_sweep = Instant::now();
+            }
+            thread::sleep(Duration::from_millis(1));
+        }
+        if let Some(n) = &notifier {
+            let _ = n.send("STOPPING=1");
+        }
+    }
+}

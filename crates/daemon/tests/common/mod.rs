@@ -1,0 +1,245 @@
+//! Shared helpers of the process tests: start the real `bilated` with a config of its own
+//! (unique iceoryx2 prefix, its own temp dir), talk to it over the control service, start
+//! the example clients, read its recording. Waits are bounded and generous; no test asserts
+//! a wall-clock time.
+#![allow(dead_code)]
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use daemon::control::{ControlRequest, LoopStatus, RequestKind};
+use daemon::ipc::ControlClient;
+
+pub const LONG: Duration = Duration::from_secs(60);
+pub const TARGET: [f64; 3] = [0.2, 0.7, 0.4];
+pub const TARGET_ARG: &str = "0.2,0.7,0.4";
+
+/// A service prefix no other test (or earlier run) uses.
+pub fn unique_prefix(tag: &str) -> String {
+    let nanos =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().subsec_nanos();
+    format!("bt-{tag}-{}-{nanos}/", std::process::id())
+}
+
+/// The repository root.
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
+}
+
+/// A config: `mode`, services under `prefix`, recording into `dir/rec` from the start, no
+/// real-time privileges (tests share two cores), plus `extra` tables.
+pub fn config_text(prefix: &str, dir: &Path, mode: &str, extra: &str) -> String {
+    format!(
+        "[loop]\nmode = \"{mode}\"\n\n[ipc]\nprefix = \"{prefix}\"\n\n[rt]\nsched_fifo = false\nlock_memory = false\n\n\
+         [recording]\nstart = true\ndir = \"{}\"\n\n{extra}\n",
+        dir.join("rec").display()
+    )
+}
+
+pub struct Daemon {
+    pub child: Option<Child>,
+    pub dir: tempfile::TempDir,
+    pub prefix: String,
+    pub config: PathBuf,
+}
+
+pub struct Exit {
+    pub status: ExitStatus,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+impl Exit {
+    /// The JSON summary `bilated run` prints on exit.
+    pub fn summary(&self) -> serde_json::Value {
+        let line = self.stdout.lines().rev().find(|l| l.starts_with('{')).unwrap_or_else(|| {
+            panic!("no JSON summary on stdout: {:?}\nstderr: {}", self.stdout, self.stderr)
+        });
+        serde_json::from_str(line).unwrap()
+    }
+
+    pub fn status_u64(&self, key: &str) -> u64 {
+        self.summary()["status"][key].as_u64().unwrap_or_else(|| panic!("no status.{key}"))
+    }
+}
+
+impl Daemon {
+    /// Starts `bilated run` on a config (`mode`, `extra`), optionally with `--duration`.
+    pub fn start(tag: &str, mode: &str, extra: &str, duration_s: Option<f64>) -> Self {
+        let dir = tempfile::tempdir().unwrap();
+        let prefix = unique_prefix(tag);
+        Self::start_in(dir, prefix, mode, extra, duration_s, &[])
+    }
+
+    pub fn start_in(
+        dir: tempfile::TempDir,
+        prefix: String,
+        mode: &str,
+        extra: &str,
+        duration_s: Option<f64>,
+        env: &[(&str, String)],
+    ) -> Self {
+        let config = dir.path().join(format!("bilated-{}.toml", std::process::id()));
+        std::fs::write(&config, config_text(&prefix, dir.path(), mode, extra)).unwrap();
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_bilated"));
+        cmd.arg("run").arg("--config").arg(&config);
+        if let Some(d) = duration_s {
+            cmd.arg("--duration").arg(d.to_string());
+        }
+        for (k, v) in env {
+            cmd.env(k, v);
+        }
+        let child =
+            cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+        Self { child: Some(child), dir, prefix, config }
+    }
+
+    pub fn pid(&self) -> i32 {
+        self.child.as_ref().unwrap().id() as i32
+    }
+
+    pub fn signal(&self, sig: i32) {
+        // SAFETY: plain kill(2) on our own child.
+        unsafe { libc::kill(self.pid(), sig) };
+    }
+
+    /// Waits (bounded) for the process to exit and collects its output.
+    pub fn wait_exit(&mut self, timeout: Duration) -> Exit {
+        let mut child = self.child.take().expect("already waited");
+        let start = Instant::now();
+        let status = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s;
+            }
+            if start.elapsed() > timeout {
+                let _ = child.kill();
+                let _ = child.wait();
+                let mut err = String::new();
+                child.stderr.take().unwrap().read_to_string(&mut err).ok();
+                panic!("bilated did not exit within {timeout:?}; stderr:\n{err}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let (mut out, mut err) = (String::new(), String::new());
+        child.stdout.take().unwrap().read_to_string(&mut out).unwrap();
+        child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+        Exit { status, stdout: out, stderr: err }
+    }
+
+    pub fn control(&self) -> ControlClient {
+        ControlClient::open(&self.prefix, LONG).expect("control service")
+    }
+
+    pub fn request(&self, request: &ControlRequest) -> daemon::control::ControlResponse {
+        self.control().request(request, LONG).expect("control answer")
+    }
+
+    pub fn status(&self) -> LoopStatus {
+        self.request(&ControlRequest::new(RequestKind::Status, 0, 0)).status
+    }
+
+    /// Polls the status until `pred` holds (bounded by [`LONG`]).
+    pub fn wait_for(&self, what: &str, pred: impl Fn(&LoopStatus) -> bool) -> LoopStatus {
+        let client = self.control();
+        let start = Instant::now();
+        loop {
+            let s = client
+                .request(&ControlRequest::new(RequestKind::Status, 0, 0), LONG)
+                .unwrap()
+                .status;
+            if pred(&s) {
+                return s;
+            }
+            assert!(start.elapsed() < LONG, "timed out waiting for {what}; last status {s:?}");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    /// The recording files in `dir/rec`.
+    pub fn recordings(&self) -> Vec<PathBuf> {
+        let mut v: Vec<_> = std::fs::read_dir(self.dir.path().join("rec"))
+            .map(|d| {
+                d.map(|e| e.unwrap().path())
+                    .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+                    .collect()
+            })
+            .unwrap_or_default();
+        v.sort();
+        v
+    }
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// A child process killed on drop.
+pub struct Client(pub Child);
+
+impl Drop for Client {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// The example client binary (built by `cargo test` with the examples; built here if not).
+pub fn example_client() -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let profile_dir = exe.parent().unwrap().parent().unwrap();
+    let path = profile_dir.join("examples").join("client");
+    if !path.exists() {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let ok = Command::new(cargo)
+            .args(["build", "-p", "daemon", "--example", "client"])
+            .status()
+            .map(|s| s.success())
+            .unwrap_or(false);
+        assert!(ok && path.exists(), "cannot build the example client at {}", path.display());
+    }
+    path
+}
+
+/// Starts the Rust example client commanding [`TARGET`].
+pub fn rust_client(prefix: &str) -> Client {
+    let child = Command::new(example_client())
+        .args(["--prefix", prefix, "--target", TARGET_ARG])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    Client(child)
+}
+
+/// The venv's Python, if the venv exists.
+pub fn venv_python() -> Option<PathBuf> {
+    let p = repo_root().join(".venv/bin/python");
+    p.exists().then_some(p)
+}
+
+/// Starts the Python example client commanding [`TARGET`].
+pub fn python_client(python: &Path, prefix: &str) -> Client {
+    let root = repo_root();
+    let child = Command::new(python)
+        .arg(root.join("python/train/examples/client.py"))
+        .args(["--prefix", prefix, "--target", TARGET_ARG])
+        .current_dir(&root)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    Client(child)
+}
+
+/// The 1 kHz channels.
+pub const KHZ_TOPICS: [&str; 5] =
+    ["/master/joints", "/slave/joints", "/master/torques", "/slave/torques", "/slave/command"];

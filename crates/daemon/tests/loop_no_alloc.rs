@@ -1,0 +1,122 @@
+//! The loop never allocates in steady state: a counting global allocator, enabled only on the
+//! loop's thread, sees zero allocations over 2000 iterations of autonomous control with
+//! recording, state frames, commands and events — once with a scripted policy, once with
+//! the daemon's iceoryx2 I/O (`ThreadedPolicyIo`: the ports on their own thread, because
+//! iceoryx2 0.10 allocates on every publish) and a client thread answering over it.
+
+#[path = "common/rig.rs"]
+mod rig;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use bilateral::CommandFrame;
+use daemon::clock::MonotonicClock;
+use daemon::config::{IpcConfig, ModeName};
+use daemon::ipc::{PolicyClient, ThreadedPolicyIo};
+use recorder::{Recorder, RecorderConfig, RunMetadata};
+
+struct Counting;
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.with(Cell::get) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.with(Cell::get) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+// The two tests share the counter: run them one after the other.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn counted<T>(f: impl FnOnce() -> T) -> (T, u64) {
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+    let out = f();
+    COUNTING.with(|c| c.set(false));
+    (out, ALLOCATIONS.load(Ordering::Relaxed) - before)
+}
+
+#[test]
+fn steady_state_iterations_allocate_nothing_with_a_scripted_policy() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let (recorder, sink) = Recorder::start(
+        dir.path().join("a.mcap"),
+        RecorderConfig::default(),
+        RunMetadata::default(),
+    )
+    .unwrap();
+    let mut r = rig::rig(ModeName::Autonomous, [0.2, 0.7, 0.4], Some(sink), None);
+    let stop = AtomicBool::new(false);
+    r.rt.run(&mut r.clock, &stop, Some(200));
+    let (out, allocations) = counted(|| r.rt.run(&mut r.clock, &stop, Some(2000)));
+    assert_eq!(out.status.commands_accepted, 110, "100 + 10 commands used");
+    assert_eq!(allocations, 0, "the loop allocated");
+    drop(r);
+    recorder.finish().unwrap();
+}
+
+#[test]
+fn steady_state_iterations_allocate_nothing_over_iceoryx2() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let prefix = format!("bt-noalloc-{}/", std::process::id());
+    let ipc = IpcConfig { prefix: prefix.clone(), ..IpcConfig::default() };
+    let io = ThreadedPolicyIo::spawn(&ipc, "noalloc-loop", Duration::from_micros(100)).unwrap();
+    let mut r =
+        rig::rig_with_io(ModeName::Autonomous, [0.2, 0.7, 0.4], None, None, Some(Box::new(io)));
+    let done = Arc::new(AtomicBool::new(false));
+    let client_done = Arc::clone(&done);
+    let answered = Arc::new(AtomicU64::new(0));
+    let client_answered = Arc::clone(&answered);
+    let client = std::thread::spawn(move || {
+        let c = PolicyClient::open(&prefix, Duration::from_secs(30)).unwrap();
+        while !client_done.load(Ordering::Relaxed) {
+            match c.next_state() {
+                Some(s) => {
+                    let mut cmd = [0.0; 9];
+                    cmd[..3].copy_from_slice(&[0.2, 0.7, 0.4]);
+                    c.send(&CommandFrame {
+                        seq: s.seq,
+                        time_ns: s.time_ns,
+                        episode: s.episode,
+                        dims: 9,
+                        cmd,
+                    });
+                    client_answered.fetch_add(1, Ordering::Relaxed);
+                }
+                None => std::thread::sleep(Duration::from_micros(100)),
+            }
+        }
+    });
+    let stop = AtomicBool::new(false);
+    let mut clock = MonotonicClock;
+    r.rt.run(&mut clock, &stop, Some(300));
+    let (out, allocations) = counted(|| r.rt.run(&mut clock, &stop, Some(2000)));
+    done.store(true, Ordering::Relaxed);
+    client.join().unwrap();
+    assert!(answered.load(Ordering::Relaxed) >= 50, "the client answered over iceoryx2");
+    assert!(out.status.commands_accepted >= 50, "{:?}", out.status);
+    assert_eq!(allocations, 0, "the loop allocated with the iceoryx2 I/O");
+}

@@ -1,0 +1,195 @@
+//! Recording a lock-step trial to MCAP (feature `record`): a `TrialSink` that turns every
+//! 1 ms sample into the channels of `docs/recording-spec.md`. The writer runs on its own
+//! thread (`recorder::Recorder`); the trial hands records over the bounded queue and waits
+//! for room when it is full, because a lock-step trial must not lose data.
+
+use std::path::Path;
+
+use dynamics::{Estimates, Vector3};
+use recorder::{
+    BodyPose, CommandFrameRecord, CommandSample, ContactForce, Device, DeviceSample, EventKind,
+    EventRecord, Record, RecordSink, Recorder, RecorderConfig, RecorderReport, RunMetadata,
+    StartError, StateFrameRecord, StopError, WorldSample,
+};
+
+use crate::trial::{Sample, TrialSink};
+
+fn arr(v: &Vector3<f64>) -> [f64; 3] {
+    [v[0], v[1], v[2]]
+}
+
+fn device(
+    t_ns: u64,
+    device: Device,
+    e: &Estimates,
+    tau_ref: &Vector3<f64>,
+    tau_motor: &Vector3<f64>,
+) -> Record {
+    Record::Device(DeviceSample {
+        t_ns,
+        device,
+        theta: arr(&e.theta),
+        dtheta: arr(&e.dtheta),
+        tau_res: arr(&e.tau_res),
+        tau_ref: arr(tau_ref),
+        tau_dis: arr(&e.tau_dis),
+        tau_motor: arr(tau_motor),
+    })
+}
+
+fn command_source(s: bilateral::CommandSource) -> recorder::CommandSource {
+    use bilateral::CommandSource as B;
+    match s {
+        B::Master => recorder::CommandSource::Master,
+        B::Policy => recorder::CommandSource::Policy,
+        B::Hold => recorder::CommandSource::Hold,
+        B::SafeStop => recorder::CommandSource::SafeStop,
+        B::None => recorder::CommandSource::None,
+    }
+}
+
+fn event_kind(kind: &str) -> EventKind {
+    match kind {
+        "phase" => EventKind::Phase,
+        "verdict" => EventKind::Verdict,
+        "frame_dropped" => EventKind::FrameDropped,
+        "saturation" => EventKind::Saturation,
+        "joint_limit" => EventKind::JointLimit,
+        "hold" => EventKind::Hold,
+        "stale" => EventKind::Stale,
+        _ => EventKind::Recording,
+    }
+}
+
+/// Writes a trial to an MCAP file.
+pub struct McapTrialSink {
+    recorder: Option<Recorder>,
+    sink: RecordSink,
+    lost: u64,
+    saturated: bool,
+    at_limit: bool,
+}
+
+impl McapTrialSink {
+    /// Starts the writer thread for `path` with the run's self-description.
+    pub fn create(path: &Path, metadata: RunMetadata) -> Result<Self, StartError> {
+        let (recorder, sink) = Recorder::start(path, RecorderConfig::default(), metadata)?;
+        Ok(Self { recorder: Some(recorder), sink, lost: 0, saturated: false, at_limit: false })
+    }
+
+    fn push(&mut self, r: Record) {
+        if !self.sink.push_blocking(r) {
+            self.lost += 1;
+        }
+    }
+
+    /// Drains the queue, closes the file and reports what was written. Records the writer
+    /// refused (it failed) are counted in `lost`.
+    pub fn finish(mut self) -> Result<(RecorderReport, u64), StopError> {
+        let recorder = self.recorder.take().expect("finished once");
+        let report = recorder.finish()?;
+        Ok((report, self.lost))
+    }
+}
+
+impl TrialSink for McapTrialSink {
+    fn sample(&mut self, s: &Sample<'_>) {
+        let t_ns = (s.t_s * 1e9).round() as u64;
+        let st = s.step;
+        self.push(device(
+            t_ns,
+            Device::Master,
+            &st.est_m,
+            &st.tau_ref_m,
+            &s.report.master.tau_motor,
+        ));
+        self.push(device(t_ns, Device::Slave, &st.est_s, &st.tau_ref_s, &s.report.slave.tau_motor));
+        self.push(Record::Command(CommandSample {
+            t_ns,
+            source: command_source(st.applied.source),
+            theta: arr(&st.applied.theta),
+            dtheta: arr(&st.applied.dtheta),
+            tau: arr(&st.applied.tau),
+        }));
+        let w = s.world;
+        let (spoon, _) = w.spoon();
+        let c = &s.report.contacts;
+        self.push(Record::World(WorldSample {
+            t_ns,
+            bodies: vec![
+                BodyPose { name: "food".into(), p: arr(&w.food.p), v: arr(&w.food.v) },
+                BodyPose { name: "fork".into(), p: arr(&w.fork.p), v: arr(&w.fork.v) },
+                BodyPose { name: "spoon".into(), p: arr(&spoon), v: [0.0; 3] },
+            ],
+            contacts: vec![
+                ContactForce {
+                    a: "food".into(),
+                    b: "spoon".into(),
+                    normal_force_n: c.food_spoon_n,
+                },
+                ContactForce { a: "food".into(), b: "fork".into(), normal_force_n: c.food_fork_n },
+                ContactForce {
+                    a: "food".into(),
+                    b: "plate_a".into(),
+                    normal_force_n: c.food_plate_a_n,
+                },
+                ContactForce {
+                    a: "food".into(),
+                    b: "plate_b".into(),
+                    normal_force_n: c.food_plate_b_n,
+                },
+                ContactForce {
+                    a: "food".into(),
+                    b: "table".into(),
+                    normal_force_n: c.food_table_n,
+                },
+                ContactForce {
+                    a: "spoon".into(),
+                    b: "plate".into(),
+                    normal_force_n: c.spoon_plate_n,
+                },
+            ],
+        }));
+        if let Some(f) = s.state_frame {
+            self.push(Record::StateFrame(StateFrameRecord {
+                seq: f.seq,
+                time_ns: f.time_ns,
+                episode: f.episode,
+                mode: f.mode,
+                flags: f.flags,
+                slave: f.slave,
+                master: f.master,
+            }));
+        }
+        if let Some(f) = s.command_frame {
+            self.push(Record::CommandFrame(CommandFrameRecord {
+                seq: f.seq,
+                time_ns: f.time_ns,
+                episode: f.episode,
+                dims: f.dims,
+                cmd: f.cmd,
+            }));
+        }
+        // Saturation and joint-limit episodes become events when they start.
+        let sat = st.flags & bilateral::Flags::SATURATED != 0;
+        if sat && !self.saturated {
+            self.event(s.t_s, "saturation", "torque reference clipped to the saturation limit");
+        }
+        self.saturated = sat;
+        let lim = st.flags & bilateral::Flags::JOINT_LIMIT != 0;
+        if lim && !self.at_limit {
+            self.event(s.t_s, "joint_limit", "a joint reached its limit");
+        }
+        self.at_limit = lim;
+    }
+
+    fn event(&mut self, t_s: f64, kind: &str, detail: &str) {
+        let t_ns = (t_s * 1e9).round() as u64;
+        let detail = if event_kind(kind) == EventKind::Recording && kind != "recording" {
+            format!("{kind}: {detail}")
+        } else {
+            detail.to_owned()
+        };
+        self.push(Record::Event(EventRecord { t_ns, kind: event_kind(kind), detail }));
+    }
+}
