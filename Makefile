@@ -44,8 +44,12 @@ bench: setup system-deps
 
 demo: build
 	@echo "bilate: the end-to-end experiment (bilate experiment --quick) is not built yet;"
-	@echo "        for now make demo builds the workspace and runs the core benchmark."
-	$(CARGO) bench -p bilateral --bench control_step -- --warm-up-time 1 --measurement-time 3
+	@echo "        for now make demo runs one recorded 4ch demonstration and its replay."
+	mkdir -p out/demo && rm -f out/demo/salad1.mcap out/demo/replay.mcap
+	target/debug/bilated sim --scenario scenarios/salad1.toml --method teleop-4ch --seed 3 \
+	    --json --out out/demo/salad1.mcap
+	target/debug/bilated sim --scenario scenarios/salad1.toml --method autonomous \
+	    --replay out/demo/salad1.mcap --seed 3 --json --out out/demo/replay.mcap
 
 clean:
 	$(CARGO) clean

@@ -18,6 +18,17 @@ fn arr(v: &Vector3<f64>) -> [f64; 3] {
     [v[0], v[1], v[2]]
 }
 
+/// World quantities are written rounded to `quantum` (positions to 0.1 µm, velocities to
+/// 1 µm/s, forces to 1 µN): far below anything physical, and it lets the compressor work —
+/// full 17-digit doubles of the world would double the file. Device channels stay exact.
+fn rounded(v: &Vector3<f64>, quantum: f64) -> [f64; 3] {
+    v.map(|x| (x / quantum).round() * quantum).into()
+}
+
+fn force(x: f64) -> f64 {
+    (x / 1e-6).round() * 1e-6
+}
+
 fn device(
     t_ns: u64,
     device: Device,
@@ -117,36 +128,48 @@ impl TrialSink for McapTrialSink {
         self.push(Record::World(WorldSample {
             t_ns,
             bodies: vec![
-                BodyPose { name: "food".into(), p: arr(&w.food.p), v: arr(&w.food.v) },
-                BodyPose { name: "fork".into(), p: arr(&w.fork.p), v: arr(&w.fork.v) },
-                BodyPose { name: "spoon".into(), p: arr(&spoon), v: [0.0; 3] },
+                BodyPose {
+                    name: "food".into(),
+                    p: rounded(&w.food.p, 1e-7),
+                    v: rounded(&w.food.v, 1e-6),
+                },
+                BodyPose {
+                    name: "fork".into(),
+                    p: rounded(&w.fork.p, 1e-7),
+                    v: rounded(&w.fork.v, 1e-6),
+                },
+                BodyPose { name: "spoon".into(), p: rounded(&spoon, 1e-7), v: [0.0; 3] },
             ],
             contacts: vec![
                 ContactForce {
                     a: "food".into(),
                     b: "spoon".into(),
-                    normal_force_n: c.food_spoon_n,
+                    normal_force_n: force(c.food_spoon_n),
                 },
-                ContactForce { a: "food".into(), b: "fork".into(), normal_force_n: c.food_fork_n },
+                ContactForce {
+                    a: "food".into(),
+                    b: "fork".into(),
+                    normal_force_n: force(c.food_fork_n),
+                },
                 ContactForce {
                     a: "food".into(),
                     b: "plate_a".into(),
-                    normal_force_n: c.food_plate_a_n,
+                    normal_force_n: force(c.food_plate_a_n),
                 },
                 ContactForce {
                     a: "food".into(),
                     b: "plate_b".into(),
-                    normal_force_n: c.food_plate_b_n,
+                    normal_force_n: force(c.food_plate_b_n),
                 },
                 ContactForce {
                     a: "food".into(),
                     b: "table".into(),
-                    normal_force_n: c.food_table_n,
+                    normal_force_n: force(c.food_table_n),
                 },
                 ContactForce {
                     a: "spoon".into(),
                     b: "plate".into(),
-                    normal_force_n: c.spoon_plate_n,
+                    normal_force_n: force(c.spoon_plate_n),
                 },
             ],
         }));

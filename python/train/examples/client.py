@@ -36,8 +36,10 @@ def main() -> None:
     iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
     node = iox2.NodeBuilder.new().signal_handling_mode(iox2.SignalHandlingMode.Disabled)
     node = node.create(iox2.ServiceType.Ipc)
-    subscriber = open_service(node, args.prefix + "state", StateFrame).subscriber_builder().create()
-    publisher = open_service(node, args.prefix + "command", CommandFrame).publisher_builder().create()
+    state_service = open_service(node, args.prefix + "state", StateFrame)
+    subscriber = state_service.subscriber_builder().create()
+    publisher = open_service(node, args.prefix + "command", CommandFrame).publisher_builder()
+    publisher = publisher.create()
     print(f"client.py: connected to {args.prefix}state / {args.prefix}command", flush=True)
     while True:
         sample = subscriber.receive()
