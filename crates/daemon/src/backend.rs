@@ -211,6 +211,10 @@ impl Environment for FreeSpace {
 pub fn build(config: &BackendConfig) -> Box<dyn DeviceBackend> {
     match config.kind {
         BackendKind::Sim => build_sim(&config.sim),
+        BackendKind::SimTouch => Box::new(
+            crate::backend_touch::SimTouchBackend::load(&config.sim_touch)
+                .expect("backend.sim_touch.scenario was validated"),
+        ),
     }
 }
 

@@ -278,6 +278,9 @@ impl Default for RecordingConfig {
 pub enum BackendKind {
     /// Two simulated Touch devices in a simulated environment (embedded default).
     Sim,
+    /// The simulated serving world of `sim_touch`: spoon, fork, plates, food, the simulated
+    /// partner and (in teleoperation) the simulated operator, from a scenario file.
+    SimTouch,
 }
 
 /// Which world the simulated devices live in.
@@ -296,11 +299,34 @@ pub struct BackendConfig {
     pub kind: BackendKind,
     /// The simulated devices (`kind = "sim"`).
     pub sim: SimConfig,
+    /// The simulated serving world (`kind = "sim-touch"`).
+    pub sim_touch: SimTouchConfig,
 }
 
 impl Default for BackendConfig {
     fn default() -> Self {
-        Self { kind: BackendKind::Sim, sim: SimConfig::default() }
+        Self {
+            kind: BackendKind::Sim,
+            sim: SimConfig::default(),
+            sim_touch: SimTouchConfig::default(),
+        }
+    }
+}
+
+/// `[backend.sim_touch]`: a scenario of the serving world.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimTouchConfig {
+    /// Scenario file (TOML, see `scenarios/`); relative paths are taken from the working
+    /// directory.
+    pub scenario: PathBuf,
+    /// Seed of the humans' variation and the food placement.
+    pub seed: u64,
+}
+
+impl Default for SimTouchConfig {
+    fn default() -> Self {
+        Self { scenario: PathBuf::from("scenarios/salad1.toml"), seed: 0 }
     }
 }
 
@@ -554,6 +580,11 @@ impl DaemonConfig {
             };
             invalid(&key, text.trim_start_matches(&first).trim().to_string())
         })?;
+        if self.backend.kind == BackendKind::SimTouch {
+            if let Err(e) = sim_touch::Scenario::load(&self.backend.sim_touch.scenario) {
+                return Err(invalid("backend.sim_touch.scenario", e.to_string()));
+            }
+        }
         let obs = self.controller.observer.period_s;
         if (obs - l.period_s).abs() > 1e-12 {
             return Err(invalid(

@@ -6,6 +6,7 @@
 //! the device backends ([`backend`]); the subcommands live in `cmd_*` modules of the binary.
 
 pub mod backend;
+pub mod backend_touch;
 pub mod clock;
 pub mod config;
 pub mod control;

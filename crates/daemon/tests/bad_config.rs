@@ -86,4 +86,15 @@ fn the_example_configs_are_valid() {
         let (code, err) = bilated(&["check-config".as_ref(), path.as_os_str()]);
         assert_eq!(code, Some(0), "{name}: {err}");
     }
+    // The sim-touch configs name their scenario relative to the working directory (the
+    // repository root, as `make` and the systemd unit's WorkingDirectory have it).
+    for name in ["sim-touch-teleop-4ch.toml", "sim-touch-autonomous.toml"] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_bilated"))
+            .arg("check-config")
+            .arg(common::repo_root().join("configs").join(name))
+            .current_dir(common::repo_root())
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+    }
 }

@@ -15,6 +15,7 @@ pub mod record;
 pub mod replay;
 pub mod rng;
 pub mod scenario;
+pub mod scene;
 pub mod trial;
 pub mod world;
 
@@ -22,5 +23,6 @@ pub use food::FoodParams;
 pub use judge::{Failure, Verdict};
 pub use replay::{MasterRecorder, ReplayPolicy};
 pub use scenario::{Scenario, ScenarioError};
+pub use scene::Scene;
 pub use trial::{Drive, Policy, PolicyTiming, Sample, TrialSink, TrialSummary, run_trial};
 pub use world::World;

@@ -11,14 +11,11 @@ use serde::Serialize;
 use thiserror::Error;
 
 use crate::{
-    geometry::{FORK_RADIUS_M, SPOON_THICKNESS_M, WorldGeometry},
+    geometry::WorldGeometry,
     judge::{Judge, JudgeInput, Verdict},
-    observe::{Seen, SightBuffer},
-    operator::Operator,
-    partner::Partner,
-    rng::Rng,
     scenario::Scenario,
-    world::{MasterHand, PeriodReport, World},
+    scene::Scene,
+    world::{PeriodReport, World},
 };
 
 /// Control period of the lock-step simulation [s].
@@ -122,30 +119,6 @@ pub enum TrialError {
     Unreachable(String),
 }
 
-/// The initial layout of a trial.
-struct Layout {
-    theta0: Vector3<f64>,
-    food: Vector3<f64>,
-    fork: Vector3<f64>,
-}
-
-fn layout(s: &Scenario, geo: &WorldGeometry, rng: &mut Rng) -> Option<Layout> {
-    let w = &s.world;
-    let a = geo.arc_angle(&geo.plate_a.center);
-    let e_r = Vector3::new(-a.sin(), 0.0, a.cos());
-    let e_l = Vector3::new(-a.cos(), 0.0, -a.sin());
-    let r = s.food_params().radius_m;
-    let jitter = e_r * rng.uniform(-w.food_jitter_m, w.food_jitter_m)
-        + e_l * rng.uniform(-w.food_jitter_m, w.food_jitter_m);
-    let food = geo.plate_a.center + e_r * w.food_offset_m + jitter + Vector3::new(0.0, r, 0.0);
-    // Both devices start with the spoon above plate A on the robot's side, level.
-    let start = geo.plate_a.center - e_r * 0.035
-        + Vector3::new(0.0, SPOON_THICKNESS_M + 0.05 - w.plate_raise_m, 0.0);
-    let theta0 = geo.nominal.inverse(&start)?;
-    let fork = food + e_r * (r + FORK_RADIUS_M + 0.01) + Vector3::new(0.0, 0.05, 0.0);
-    Some(Layout { theta0, food, fork })
-}
-
 /// 64-bit FNV-1a.
 #[derive(Debug, Clone, Copy)]
 struct Fnv(u64);
@@ -191,43 +164,17 @@ pub fn run_trial(
     mut sink: Option<&mut dyn TrialSink>,
 ) -> Result<TrialSummary, TrialError> {
     let geo = WorldGeometry::new(&scenario.world);
-    let food_params = scenario.food_params();
-    let mut rng_world = Rng::new(seed, 1);
-    let mut rng_partner = Rng::new(seed, 2);
-    let mut rng_operator = Rng::new(seed, 3);
-    let lay = layout(scenario, &geo, &mut rng_world)
-        .ok_or_else(|| TrialError::Unreachable(scenario.name.clone()))?;
-    let mut world = World::new(
-        geo,
-        food_params.clone(),
-        scenario.plant,
-        lay.theta0,
-        lay.theta0,
-        lay.food,
-        lay.fork,
-        scenario.partner.mass_kg,
-    );
     let mode = match &drive {
         Drive::Teleop(m @ (Mode::Teleop4ch | Mode::TeleopPossym)) => *m,
         Drive::Teleop(m) => return Err(TrialError::NotTeleop(*m)),
         Drive::Autonomous { method, .. } => Mode::Autonomous(*method),
         Drive::Hold => Mode::Hold,
     };
-    let (theta_m, theta_s) = world.measure();
+    let teleop = matches!(drive, Drive::Teleop(_));
+    let mut scene = Scene::new(scenario, seed, teleop).map_err(|e| TrialError::Unreachable(e.0))?;
+    let (theta_m, theta_s) = scene.world.measure();
     let mut ctl = BilateralController::new(*controller, mode, theta_m, theta_s)?;
     ctl.warm_start_gravity();
-    let mut partner =
-        Partner::new(scenario.partner, geo, food_params.radius_m, lay.fork, &mut rng_partner);
-    let mut operator = match drive {
-        Drive::Teleop(_) => Some(Operator::new(
-            scenario.operator,
-            geo,
-            food_params.radius_m,
-            lay.theta0,
-            &mut rng_operator,
-        )),
-        _ => None,
-    };
     let (mut policy, timing) = match drive {
         Drive::Autonomous { policy, timing, .. } => (Some(policy), timing),
         _ => (None, PolicyTiming::default()),
@@ -235,7 +182,6 @@ pub fn run_trial(
     if let Some(p) = policy.as_deref_mut() {
         p.reset();
     }
-    let mut sight = SightBuffer::new(0.5, PERIOD_S);
     let mut judge = Judge::new(geo);
     let mut hash = Fnv(0xCBF2_9CE4_8422_2325);
     let n = (scenario.duration_s / PERIOD_S).round() as u64;
@@ -243,28 +189,14 @@ pub fn run_trial(
     let latency = (timing.latency_s / PERIOD_S).round() as u64;
     let mut pending: std::collections::VecDeque<(u64, CommandFrame)> = Default::default();
     let mut active: Option<ValidCommand> = None;
-    let mut hand = MasterHand {
-        target: lay.theta0,
-        k: Vector3::from(scenario.operator.stiffness_n_m_rad),
-        b: Vector3::from(scenario.operator.damping_n_m_s_rad),
-        ..MasterHand::default()
-    };
     let (mut peak_food, mut peak_spoon, mut rejected, mut seq) = (0.0f64, 0.0f64, 0u64, 0u64);
-    let mut phases = (operator.as_ref().map(|o| o.phase()), partner.phase());
+    let mut phases = scene.phases();
     let mut last: Option<(PeriodReport, StepOutput)> = None;
 
     for k in 0..n {
         let t_s = k as f64 * PERIOD_S;
         // 1. The humans perceive and act (their hands are physics inside the world).
-        let (spoon, _) = world.spoon();
-        sight.push(Seen { t_s, spoon, food: world.food.p, fork: world.fork.p });
-        let on_fork = last.as_ref().map_or(Vector3::zeros(), |(r, _)| r.contacts.on_fork);
-        world.fork_hand = partner.update(t_s, PERIOD_S, &sight, world.fork.p, on_fork);
-        if let Some(op) = operator.as_mut() {
-            hand =
-                op.update(t_s, PERIOD_S, &sight, &hand, &world.master.theta, &world.master.dtheta);
-            world.master_hand = Some(hand);
-        }
+        scene.humans_act(PERIOD_S);
         // 2. A command that was computed `latency` ago takes effect now.
         let mut arrived = None;
         while pending.front().is_some_and(|(due, _)| *due <= k) {
@@ -281,7 +213,7 @@ pub fn run_trial(
             arrived = Some(frame);
         }
         // 3. Control.
-        let (theta_m, theta_s) = world.measure();
+        let (theta_m, theta_s) = scene.world.measure();
         let out = ctl.step(StepInput { theta_m, theta_s, command: active.as_ref() });
         // 4. The policy sees the state every policy period.
         let mut state_frame = None;
@@ -295,7 +227,8 @@ pub fn run_trial(
             }
         }
         // 5. Physics.
-        let report = world.step(&out.tau_ref_m, &out.tau_ref_s, PERIOD_S);
+        let report = scene.step(&out.tau_ref_m, &out.tau_ref_s, PERIOD_S);
+        let world = &scene.world;
         hash.add(&world.master.theta);
         hash.add(&world.slave.theta);
         hash.add(&world.food.p);
@@ -312,7 +245,7 @@ pub fn run_trial(
             crushed_at_s: world.crushed_at_s,
         });
         if let Some(s) = sink.as_deref_mut() {
-            let now = (operator.as_ref().map(|o| o.phase()), partner.phase());
+            let now = scene.phases();
             if now.0 != phases.0 {
                 if let Some(p) = now.0 {
                     s.event(t_s, "phase", &format!("operator:{}", p.name()));
@@ -326,7 +259,7 @@ pub fn run_trial(
                 t_s,
                 step: &out,
                 report: &report,
-                world: &world,
+                world: &scene.world,
                 state_frame: state_frame.as_ref(),
                 command_frame: arrived.as_ref(),
             });
@@ -334,6 +267,7 @@ pub fn run_trial(
         last = Some((report, out));
     }
     let (report, _) = last.expect("a trial has at least one period");
+    let world = &scene.world;
     let (spoon, _) = world.spoon();
     let verdict = judge.verdict(&JudgeInput {
         t_s: world.t_s,
@@ -358,6 +292,6 @@ pub fn run_trial(
         hash: hash.0,
         samples: n,
         rejected_commands: rejected,
-        partner_transport_s: partner.transport_s(),
+        partner_transport_s: scene.partner_transport_s(),
     })
 }

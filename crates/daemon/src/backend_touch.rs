@@ -1,0 +1,93 @@
+//! The `sim-touch` backend: the simulated serving world of `sim_touch` (spoon, fork, plates,
+//! food, the partner, and in teleoperation the operator) in real time, the same world the
+//! lock-step experiments use.
+
+use bilateral::Mode;
+use dynamics::Vector3;
+use recorder::{BodyPose, ContactForce, WorldSample};
+use sim_touch::{Scenario, ScenarioError, Scene, world::Contacts};
+
+use crate::{backend::DeviceBackend, config::SimTouchConfig};
+
+/// The serving world as a device backend.
+pub struct SimTouchBackend {
+    scene: Scene,
+    scenario_toml: String,
+    contacts: Contacts,
+}
+
+/// Why the backend could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SimTouchError {
+    /// The scenario file is bad.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The scenario's start pose is out of reach.
+    #[error(transparent)]
+    Unreachable(#[from] sim_touch::scene::Unreachable),
+}
+
+impl SimTouchBackend {
+    /// Loads the scenario and builds its scene (operator off until teleoperation).
+    pub fn load(config: &SimTouchConfig) -> Result<Self, SimTouchError> {
+        let scenario = Scenario::load(&config.scenario)?;
+        let mut scene = Scene::new(&scenario, config.seed, false)?;
+        scene.humans_act(sim_touch::trial::PERIOD_S);
+        Ok(Self { scene, scenario_toml: scenario.to_toml(), contacts: Contacts::default() })
+    }
+}
+
+fn arr(v: &Vector3<f64>) -> [f64; 3] {
+    [v[0], v[1], v[2]]
+}
+
+impl DeviceBackend for SimTouchBackend {
+    fn measure(&mut self) -> (Vector3<f64>, Vector3<f64>) {
+        self.scene.world.measure()
+    }
+
+    fn apply(&mut self, tau_m: &Vector3<f64>, tau_s: &Vector3<f64>, period_s: f64) {
+        self.contacts = self.scene.step(tau_m, tau_s, period_s).contacts;
+        // The humans see the result and set their hands for the next period.
+        self.scene.humans_act(period_s);
+    }
+
+    fn world(&mut self, t_ns: u64) -> Option<WorldSample> {
+        let w = &self.scene.world;
+        let (spoon, _) = w.spoon();
+        let c = &self.contacts;
+        let contact = |a: &'static str, b: &'static str, f: f64| ContactForce {
+            a: a.into(),
+            b: b.into(),
+            normal_force_n: f,
+        };
+        Some(WorldSample {
+            t_ns,
+            bodies: vec![
+                BodyPose { name: "food".into(), p: arr(&w.food.p), v: arr(&w.food.v) },
+                BodyPose { name: "fork".into(), p: arr(&w.fork.p), v: arr(&w.fork.v) },
+                BodyPose { name: "spoon".into(), p: arr(&spoon), v: [0.0; 3] },
+            ],
+            contacts: vec![
+                contact("food", "spoon", c.food_spoon_n),
+                contact("food", "fork", c.food_fork_n),
+                contact("food", "plate_a", c.food_plate_a_n),
+                contact("food", "plate_b", c.food_plate_b_n),
+                contact("food", "table", c.food_table_n),
+                contact("spoon", "plate", c.spoon_plate_n),
+            ],
+        })
+    }
+
+    fn set_mode(&mut self, mode: Mode) {
+        self.scene.set_operator(matches!(mode, Mode::Teleop4ch | Mode::TeleopPossym));
+    }
+
+    fn name(&self) -> &'static str {
+        "sim/touch"
+    }
+
+    fn scenario_toml(&self) -> String {
+        self.scenario_toml.clone()
+    }
+}
