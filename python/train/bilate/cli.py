@@ -54,6 +54,113 @@ def _cmd_dataset_info(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from bilate.train import TrainConfig, dist_from_env, train
+
+    config = TrainConfig(
+        method=args.method,
+        target=args.target,
+        epochs=args.epochs,
+        batch_size=args.batch_size,
+        lr=args.lr,
+        seed=args.seed,
+        device=args.device,
+        val_fraction=args.val_fraction,
+        threads=args.threads,
+    )
+    result = train(
+        args.data, args.out, config, progress=not args.no_progress, overwrite=args.overwrite
+    )
+    if dist_from_env().is_main and result.out is not None:
+        json.dump({"model": str(result.out), **result.summary}, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    return EXIT_OK
+
+
+def _add_train(sub: argparse._SubParsersAction) -> None:
+    train = sub.add_parser(
+        "train",
+        help="train the LSTM policy of METHOD on a folder of demonstrations",
+        description="Train the paper's model (2 LSTM layers x 50 + linear; MSE, Adam, batch "
+        "100) on every *.mcap trial of --data and write the model folder --out "
+        "(model.safetensors, model.json, train_config.json, history.json, loss.png). The "
+        "folder appears only when complete. Under torchrun (e.g. `torchrun "
+        "--nproc_per_node=2 -m bilate.cli train ...`) it trains with DDP; rank 0 writes.",
+    )
+    train.add_argument(
+        "--method",
+        required=True,
+        choices=["sm-4ch", "ss-4ch", "sm-wo-force"],
+        help="sm-4ch: slave (θ, θ̇, τ) → master; ss-4ch: → slave; sm-wo-force: (θ, θ̇) only",
+    )
+    train.add_argument(
+        "--data", required=True, metavar="DIR", help="folder with one MCAP file per trial"
+    )
+    train.add_argument(
+        "--out",
+        required=True,
+        metavar="MODEL_DIR",
+        help="model folder to write (must not exist, or be empty)",
+    )
+    train.add_argument(
+        "--epochs", type=int, default=1000, metavar="N", help="epochs (default 1000)"
+    )
+    train.add_argument(
+        "--seed", type=int, default=0, metavar="N", help="weights, order and split (default 0)"
+    )
+    train.add_argument(
+        "--device",
+        default="auto",
+        choices=["auto", "cpu", "cuda"],
+        help="auto: CUDA when available (default)",
+    )
+    train.add_argument(
+        "--target",
+        default="absolute",
+        choices=["absolute", "residual"],
+        help="absolute state 20 ms ahead (paper, default) or residual against the slave",
+    )
+    train.add_argument(
+        "--lr", type=float, default=1e-3, metavar="X", help="Adam learning rate (default 1e-3)"
+    )
+    train.add_argument(
+        "--batch-size", type=int, default=100, metavar="N", help="global batch (default 100)"
+    )
+    train.add_argument(
+        "--val-fraction",
+        type=float,
+        default=0.2,
+        metavar="F",
+        help="fraction of whole trials for validation (default 0.2)",
+    )
+    train.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        metavar="N",
+        help="CPU threads for torch (default 1, fastest for this small model; 0: torch's choice)",
+    )
+    train.add_argument(
+        "--overwrite", action="store_true", help="replace an existing --out folder at the end"
+    )
+    train.add_argument("--no-progress", action="store_true", help="no progress bar")
+    train.set_defaults(func=_cmd_train)
+
+
+def _is_input_error(exc: Exception) -> bool:
+    """Errors that mean bad input (one line, exit 2): data set, model folder, training config."""
+    for module, name in (
+        ("bilate.dataset", "DatasetError"),
+        ("bilate.export", "ModelError"),
+        ("bilate.train", "TrainError"),
+        ("bilate.policy", "PolicyError"),
+    ):
+        loaded = sys.modules.get(module)
+        if loaded is not None and isinstance(exc, getattr(loaded, name)):
+            return True
+    return False
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (subcommands are added here as they land)."""
     parser = _Parser(
@@ -96,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     info.add_argument("--seed", type=int, default=0, help="seed of the train/validation split")
     info.set_defaults(func=_cmd_dataset_info)
+    _add_train(sub)
     return parser
 
 
@@ -118,8 +226,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("bilate: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Exception as exc:
-        dataset = sys.modules.get("bilate.dataset")
-        if dataset is not None and isinstance(exc, dataset.DatasetError):
+        if _is_input_error(exc):
             return _error(str(exc))
         raise
 
