@@ -4,7 +4,7 @@
 
 use bilateral::Mode;
 use dynamics::Vector3;
-use recorder::{BodyPose, ContactForce, WorldSample};
+use recorder::WorldSample;
 use sim_touch::{Scenario, ScenarioError, Scene, world::Contacts};
 
 use crate::{backend::DeviceBackend, config::SimTouchConfig};
@@ -37,10 +37,6 @@ impl SimTouchBackend {
     }
 }
 
-fn arr(v: &Vector3<f64>) -> [f64; 3] {
-    [v[0], v[1], v[2]]
-}
-
 impl DeviceBackend for SimTouchBackend {
     fn measure(&mut self) -> (Vector3<f64>, Vector3<f64>) {
         self.scene.world.measure()
@@ -53,30 +49,7 @@ impl DeviceBackend for SimTouchBackend {
     }
 
     fn world(&mut self, t_ns: u64) -> Option<WorldSample> {
-        let w = &self.scene.world;
-        let (spoon, _) = w.spoon();
-        let c = &self.contacts;
-        let contact = |a: &'static str, b: &'static str, f: f64| ContactForce {
-            a: a.into(),
-            b: b.into(),
-            normal_force_n: f,
-        };
-        Some(WorldSample {
-            t_ns,
-            bodies: vec![
-                BodyPose { name: "food".into(), p: arr(&w.food.p), v: arr(&w.food.v) },
-                BodyPose { name: "fork".into(), p: arr(&w.fork.p), v: arr(&w.fork.v) },
-                BodyPose { name: "spoon".into(), p: arr(&spoon), v: [0.0; 3] },
-            ],
-            contacts: vec![
-                contact("food", "spoon", c.food_spoon_n),
-                contact("food", "fork", c.food_fork_n),
-                contact("food", "plate_a", c.food_plate_a_n),
-                contact("food", "plate_b", c.food_plate_b_n),
-                contact("food", "table", c.food_table_n),
-                contact("spoon", "plate", c.spoon_plate_n),
-            ],
-        })
+        Some(sim_touch::record::world_sample(&self.scene.world, &self.contacts, t_ns))
     }
 
     fn set_mode(&mut self, mode: Mode) {

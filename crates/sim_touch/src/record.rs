@@ -12,7 +12,10 @@ use recorder::{
     StartError, StateFrameRecord, StopError, WorldSample,
 };
 
-use crate::trial::{Sample, TrialSink};
+use crate::{
+    trial::{Sample, TrialSink},
+    world::{Contacts, World},
+};
 
 fn arr(v: &Vector3<f64>) -> [f64; 3] {
     [v[0], v[1], v[2]]
@@ -72,6 +75,41 @@ fn event_kind(kind: &str) -> EventKind {
     }
 }
 
+/// The `/world` record of a world and the contact forces of its last period: food, fork
+/// and spoon poses, the food's contacts and the spoon–plate force (rounded, see above).
+pub fn world_sample(w: &World, c: &Contacts, t_ns: u64) -> WorldSample {
+    let (spoon, _) = w.spoon();
+    let contact = |a: &'static str, b: &'static str, f: f64| ContactForce {
+        a: a.into(),
+        b: b.into(),
+        normal_force_n: force(f),
+    };
+    WorldSample {
+        t_ns,
+        bodies: vec![
+            BodyPose {
+                name: "food".into(),
+                p: rounded(&w.food.p, 1e-7),
+                v: rounded(&w.food.v, 1e-6),
+            },
+            BodyPose {
+                name: "fork".into(),
+                p: rounded(&w.fork.p, 1e-7),
+                v: rounded(&w.fork.v, 1e-6),
+            },
+            BodyPose { name: "spoon".into(), p: rounded(&spoon, 1e-7), v: [0.0; 3] },
+        ],
+        contacts: vec![
+            contact("food", "spoon", c.food_spoon_n),
+            contact("food", "fork", c.food_fork_n),
+            contact("food", "plate_a", c.food_plate_a_n),
+            contact("food", "plate_b", c.food_plate_b_n),
+            contact("food", "table", c.food_table_n),
+            contact("spoon", "plate", c.spoon_plate_n),
+        ],
+    }
+}
+
 /// Writes a trial to an MCAP file.
 pub struct McapTrialSink {
     recorder: Option<Recorder>,
@@ -122,57 +160,7 @@ impl TrialSink for McapTrialSink {
             dtheta: arr(&st.applied.dtheta),
             tau: arr(&st.applied.tau),
         }));
-        let w = s.world;
-        let (spoon, _) = w.spoon();
-        let c = &s.report.contacts;
-        self.push(Record::World(WorldSample {
-            t_ns,
-            bodies: vec![
-                BodyPose {
-                    name: "food".into(),
-                    p: rounded(&w.food.p, 1e-7),
-                    v: rounded(&w.food.v, 1e-6),
-                },
-                BodyPose {
-                    name: "fork".into(),
-                    p: rounded(&w.fork.p, 1e-7),
-                    v: rounded(&w.fork.v, 1e-6),
-                },
-                BodyPose { name: "spoon".into(), p: rounded(&spoon, 1e-7), v: [0.0; 3] },
-            ],
-            contacts: vec![
-                ContactForce {
-                    a: "food".into(),
-                    b: "spoon".into(),
-                    normal_force_n: force(c.food_spoon_n),
-                },
-                ContactForce {
-                    a: "food".into(),
-                    b: "fork".into(),
-                    normal_force_n: force(c.food_fork_n),
-                },
-                ContactForce {
-                    a: "food".into(),
-                    b: "plate_a".into(),
-                    normal_force_n: force(c.food_plate_a_n),
-                },
-                ContactForce {
-                    a: "food".into(),
-                    b: "plate_b".into(),
-                    normal_force_n: force(c.food_plate_b_n),
-                },
-                ContactForce {
-                    a: "food".into(),
-                    b: "table".into(),
-                    normal_force_n: force(c.food_table_n),
-                },
-                ContactForce {
-                    a: "spoon".into(),
-                    b: "plate".into(),
-                    normal_force_n: force(c.spoon_plate_n),
-                },
-            ],
-        }));
+        self.push(Record::World(world_sample(s.world, &s.report.contacts, t_ns)));
         if let Some(f) = s.state_frame {
             self.push(Record::StateFrame(StateFrameRecord {
                 seq: f.seq,
