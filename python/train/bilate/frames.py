@@ -52,6 +52,8 @@ class Flags(enum.IntFlag):
     JOINT_LIMIT = 1 << 2
     RECORDING = 1 << 3
     ESTOP = 1 << 4
+    SENSOR_FAULT = 1 << 5
+    COMMAND_REJECTED = 1 << 6
 
 
 class FrameError(ValueError):

@@ -61,7 +61,8 @@ def test_type_names_follow_iceoryx2_convention() -> None:
 def test_mode_and_flag_codes() -> None:
     assert [m.value for m in Mode] == [0, 1, 2, 3, 4]
     assert Mode(2) is Mode.TELEOP_POSSYM
-    assert [f.value for f in Flags] == [1, 2, 4, 8, 16]
+    # The bits of bilateral::frames::Flags, in order.
+    assert [f.value for f in Flags] == [1, 2, 4, 8, 16, 32, 64]
     state = StateFrame(mode=Mode.AUTONOMOUS, flags=Flags.RECORDING | Flags.SATURATED)
     assert state.mode_enum is Mode.AUTONOMOUS
     assert Flags.RECORDING in state.flags_enum and Flags.ESTOP not in state.flags_enum
