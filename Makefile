@@ -25,6 +25,7 @@ build: setup
 lint: setup
 	$(CARGO) fmt --all --check
 	$(CARGO) clippy --all-targets --all-features -- -D warnings
+	PYO3_PYTHON=$(abspath $(PY)) $(CARGO) clippy -p py_bridge --all-targets -- -D warnings
 
 rust-test: build
 	$(CARGO) test --all-features

@@ -48,6 +48,19 @@ $(PY_STAMP):
 	touch $@; \
 	echo "venv: ready ($(PY))"
 
+# py_bridge: the PyO3 module `bilate_sim` (maturin, release build) installed into the venv;
+# rebuilt when a Rust source it depends on changes.
+PY_BRIDGE_SOURCES := $(shell find py_bridge crates -name '*.rs' -o -name 'Cargo.toml' 2>/dev/null) \
+	py_bridge/pyproject.toml py_bridge/bilate_sim.pyi Cargo.toml
+PY_BRIDGE_STAMP := $(VENV)/.bilate-sim-installed
+
+.PHONY: py-bridge
+py-bridge: $(PY_BRIDGE_STAMP)
+
+$(PY_BRIDGE_STAMP): $(PY_STAMP) $(PY_BRIDGE_SOURCES)
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release -q -m py_bridge/Cargo.toml
+	touch $@
+
 py-lint: venv
 	$(PY) -m ruff check python/ tests/
 	$(PY) -m ruff format --check python/ tests/
@@ -56,5 +69,5 @@ py-format: venv
 	$(PY) -m ruff check --fix python/
 	$(PY) -m ruff format python/
 
-py-test: venv
+py-test: venv py-bridge
 	$(PY) -m pytest -q $(PY_TRAIN_DIR)/tests

@@ -12,6 +12,7 @@ import json
 import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import NoReturn
 
 from bilate import __version__
@@ -75,6 +76,50 @@ def _cmd_train(args: argparse.Namespace) -> int:
         json.dump({"model": str(result.out), **result.summary}, sys.stdout, indent=2)
         sys.stdout.write("\n")
     return EXIT_OK
+
+
+def _cmd_collect(args: argparse.Namespace) -> int:
+    from bilate.collect import CollectConfig, collect
+
+    foods = args.foods.split(",") if args.foods != "trained" else None
+    config = CollectConfig(
+        method=args.method,
+        out=args.out,
+        trials_per_food=args.trials_per_food,
+        max_attempts_per_food=args.max_attempts_per_food,
+        seed=args.seed,
+        **({"foods": tuple(foods)} if foods else {}),
+    )
+    summary = collect(config, progress=not args.no_progress)
+    short = {k: summary[k] for k in ("kept", "discarded", "success_rate")}
+    short["foods"] = {
+        f: {"kept": v["kept"], "discarded": v["discarded"], "reasons": v["reasons"]}
+        for f, v in summary["foods"].items()
+    }
+    json.dump(short, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+    return EXIT_OK
+
+
+def _add_collect(sub: argparse._SubParsersAction) -> None:
+    collect = sub.add_parser(
+        "collect",
+        help="record demonstrations of the simulated operator and partner",
+        description="Teleoperated trials under 4ch or position-symmetric control, one MCAP per "
+        "trial in --out; only successful trials are kept (failures are retried with new "
+        "seeds up to --max-attempts-per-food). Writes OUT/collect.json with what was "
+        "discarded and why.",
+    )
+    collect.add_argument("--method", required=True, choices=["4ch", "possym"])
+    collect.add_argument("--out", required=True, type=Path, metavar="DIR")
+    collect.add_argument(
+        "--foods", default="trained", help="'trained' (the paper's four) or a comma list"
+    )
+    collect.add_argument("--trials-per-food", type=int, default=20, metavar="N")
+    collect.add_argument("--max-attempts-per-food", type=int, default=200, metavar="N")
+    collect.add_argument("--seed", type=int, default=0, metavar="N")
+    collect.add_argument("--no-progress", action="store_true", help="no progress bar")
+    collect.set_defaults(func=_cmd_collect)
 
 
 def _add_train(sub: argparse._SubParsersAction) -> None:
@@ -154,6 +199,7 @@ def _is_input_error(exc: Exception) -> bool:
         ("bilate.export", "ModelError"),
         ("bilate.train", "TrainError"),
         ("bilate.policy", "PolicyError"),
+        ("bilate.collect", "CollectError"),
     ):
         loaded = sys.modules.get(module)
         if loaded is not None and isinstance(exc, getattr(loaded, name)):
@@ -203,6 +249,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     info.add_argument("--seed", type=int, default=0, help="seed of the train/validation split")
     info.set_defaults(func=_cmd_dataset_info)
+    _add_collect(sub)
     _add_train(sub)
     return parser
 

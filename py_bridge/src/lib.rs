@@ -1,0 +1,290 @@
+//! `bilate_sim`: Python bindings of bilate's simulated world. A thin conversion layer over
+//! `sim_touch` (dora's split: the core stays in Rust crates; Python exceptions exist only
+//! here, and every message names the bad argument).
+
+use std::path::PathBuf;
+
+use bilateral::{CommandFrame, ControllerConfig, Method, Mode, StateFrame};
+use pyo3::{
+    exceptions::{PyOSError, PyRuntimeError, PyValueError},
+    prelude::*,
+    types::PyDict,
+};
+use recorder::RunMetadata;
+use sim_touch::{
+    Drive, Policy, PolicyTiming, Scenario, ScenarioError, TrialSummary, record::McapTrialSink,
+    run_trial as rust_run_trial,
+};
+
+/// Drives accepted by `run_trial`.
+const DRIVES: &str = "teleop-4ch, teleop-possym, hold, autonomous";
+
+fn parse_law(law: &str) -> PyResult<Method> {
+    match law {
+        "sm-4ch" => Ok(Method::Sm4ch),
+        "ss-4ch" => Ok(Method::Ss4ch),
+        "sm-wo-force" => Ok(Method::SmWoForce),
+        other => Err(PyValueError::new_err(format!(
+            "law must be sm-4ch, ss-4ch or sm-wo-force, got '{other}'"
+        ))),
+    }
+}
+
+fn load_scenario(scenario: &str) -> PyResult<Scenario> {
+    Scenario::load(std::path::Path::new(scenario)).map_err(|e| match e {
+        ScenarioError::Io { .. } => PyOSError::new_err(format!("scenario: {e}")),
+        other => PyValueError::new_err(format!("scenario: {other}")),
+    })
+}
+
+/// A Python object with `act(slave: list[float]) -> sequence of 9 floats` and optionally
+/// `reset()`, called every policy period with the GIL held.
+struct PyPolicy {
+    obj: Py<PyAny>,
+    dims: u32,
+    error: Option<PyErr>,
+}
+
+impl Policy for PyPolicy {
+    fn reset(&mut self) {
+        Python::attach(|py| {
+            let obj = self.obj.bind(py);
+            if obj.hasattr("reset").unwrap_or(false) {
+                if let Err(e) = obj.call_method0("reset") {
+                    self.error.get_or_insert(e);
+                }
+            }
+        });
+    }
+
+    fn command(&mut self, state: &StateFrame) -> CommandFrame {
+        let mut frame = CommandFrame {
+            seq: state.seq,
+            time_ns: state.time_ns,
+            episode: state.episode,
+            dims: self.dims,
+            cmd: [f64::NAN; 9],
+        };
+        if self.error.is_some() {
+            return frame; // rejected by validation: the slave holds
+        }
+        let out = Python::attach(|py| -> PyResult<Vec<f64>> {
+            let slave = state.slave.to_vec();
+            self.obj.bind(py).call_method1("act", (slave,))?.extract::<Vec<f64>>()
+        });
+        match out {
+            Ok(v) if v.len() == 9 || v.len() == 6 => frame.cmd[..v.len()].copy_from_slice(&v),
+            Ok(v) => {
+                self.error = Some(PyValueError::new_err(format!(
+                    "policy.act must return 6 or 9 numbers, returned {}",
+                    v.len()
+                )))
+            }
+            Err(e) => self.error = Some(e),
+        }
+        frame
+    }
+}
+
+fn summary_dict<'py>(py: Python<'py>, s: &TrialSummary) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("success", s.verdict.success)?;
+    d.set_item("reason", s.verdict.reason.map(|r| r.name()))?;
+    d.set_item("time_s", s.verdict.time_s)?;
+    d.set_item("peak_food_force_n", s.peak_food_force_n)?;
+    d.set_item("peak_spoon_plate_n", s.peak_spoon_plate_n)?;
+    d.set_item("hash", format!("{:016x}", s.hash))?;
+    d.set_item("samples", s.samples)?;
+    d.set_item("rejected_commands", s.rejected_commands)?;
+    d.set_item("partner_transport_s", s.partner_transport_s)?;
+    Ok(d)
+}
+
+/// The MCAP sink of one trial, written to `out` (refused if it exists).
+fn sink_for(
+    out: &std::path::Path,
+    scenario: &Scenario,
+    seed: u64,
+    drive: &str,
+) -> PyResult<McapTrialSink> {
+    if out.exists() {
+        return Err(PyOSError::new_err(format!("out: {} exists; not overwriting", out.display())));
+    }
+    let meta = RunMetadata {
+        seed,
+        method: drive.to_owned(),
+        mode: drive.to_owned(),
+        scenario_name: scenario.name.clone(),
+        code_version: env!("CARGO_PKG_VERSION").to_owned(),
+        period_s: sim_touch::trial::PERIOD_S,
+        scenario_toml: scenario.to_toml(),
+        config_toml: format!("# bilate_sim.run_trial\nmethod = \"{drive}\"\nseed = {seed}\n"),
+        extra: Default::default(),
+    };
+    McapTrialSink::create(out, meta).map_err(|e| PyOSError::new_err(format!("out: {e}")))
+}
+
+fn finish(sink: McapTrialSink, out: &std::path::Path) -> PyResult<()> {
+    match sink.finish() {
+        Ok((r, 0)) if r.failure.is_none() && r.dropped_records == 0 => Ok(()),
+        Ok((r, lost)) => Err(PyOSError::new_err(format!(
+            "out: {}: recording incomplete ({} records lost)",
+            out.display(),
+            lost + r.dropped_records
+        ))),
+        Err(e) => Err(PyOSError::new_err(format!("out: {e}"))),
+    }
+}
+
+/// Runs one 7 s lock-step trial of `scenario` (a TOML file) and returns the judge's verdict
+/// and trial figures as a dict. `drive`: teleop-4ch, teleop-possym, hold or autonomous
+/// (then `policy` is an object with `act(slave9) -> command9` and optionally `reset()`,
+/// called every `period_s` with its answer applied `latency_s` later). `out` records the
+/// trial to an MCAP file.
+#[pyfunction]
+#[pyo3(signature = (scenario, drive, seed=0, out=None, policy=None, law="sm-4ch", period_s=0.02, latency_s=0.02))]
+#[allow(clippy::too_many_arguments)]
+fn run_trial<'py>(
+    py: Python<'py>,
+    scenario: &str,
+    drive: &str,
+    seed: u64,
+    out: Option<PathBuf>,
+    policy: Option<Py<PyAny>>,
+    law: &str,
+    period_s: f64,
+    latency_s: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let sc = load_scenario(scenario)?;
+    let method = parse_law(law)?;
+    if !(period_s >= 1e-3 && period_s.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "period_s must be at least 0.001, got {period_s}"
+        )));
+    }
+    if !(latency_s >= 0.0 && latency_s.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "latency_s must be non-negative, got {latency_s}"
+        )));
+    }
+    let mut sink = match &out {
+        Some(p) => Some(sink_for(p, &sc, seed, drive)?),
+        None => None,
+    };
+    let controller = ControllerConfig::default();
+    let timing = PolicyTiming { period_s, latency_s };
+    let run = |drive: Drive<'_>, sink: Option<&mut McapTrialSink>| {
+        rust_run_trial(
+            &sc,
+            drive,
+            seed,
+            &controller,
+            sink.map(|s| s as &mut dyn sim_touch::TrialSink),
+        )
+        .map_err(|e| PyValueError::new_err(format!("scenario: {e}")))
+    };
+    let summary = match drive {
+        "teleop-4ch" | "teleop-possym" | "hold" => {
+            if policy.is_some() {
+                return Err(PyValueError::new_err(format!(
+                    "policy is only used with drive='autonomous', not '{drive}'"
+                )));
+            }
+            let mode = match drive {
+                "teleop-4ch" => Some(Mode::Teleop4ch),
+                "teleop-possym" => Some(Mode::TeleopPossym),
+                _ => None,
+            };
+            // No Python runs during the trial: let other Python threads go on.
+            py.detach(|| run(mode.map_or(Drive::Hold, Drive::Teleop), sink.as_mut()))?
+        }
+        "autonomous" => {
+            let Some(obj) = policy else {
+                return Err(PyValueError::new_err("policy is required with drive='autonomous'"));
+            };
+            if !obj.bind(py).hasattr("act")? {
+                return Err(PyValueError::new_err("policy must have an act(slave) method"));
+            }
+            let mut p = PyPolicy { obj, dims: method.dims(), error: None };
+            let s = run(Drive::Autonomous { method, policy: &mut p, timing }, sink.as_mut())?;
+            if let Some(e) = p.error {
+                return Err(e);
+            }
+            s
+        }
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "drive must be one of {DRIVES}, got '{other}'"
+            )));
+        }
+    };
+    if let (Some(s), Some(p)) = (sink, &out) {
+        finish(s, p)?;
+    }
+    summary_dict(py, &summary)
+}
+
+/// Runs `len(seeds)` teleoperated or hold trials of one scenario in one call (no Python
+/// involved while they run); `out_dir` records each as `{name}-{seed}.mcap`.
+#[pyfunction]
+#[pyo3(signature = (scenario, drive, seeds, out_dir=None))]
+fn run_batch<'py>(
+    py: Python<'py>,
+    scenario: &str,
+    drive: &str,
+    seeds: Vec<u64>,
+    out_dir: Option<PathBuf>,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let sc = load_scenario(scenario)?;
+    let d = match drive {
+        "teleop-4ch" => Mode::Teleop4ch,
+        "teleop-possym" => Mode::TeleopPossym,
+        "hold" => Mode::Hold,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "drive must be teleop-4ch, teleop-possym or hold for a batch, got '{other}'"
+            )));
+        }
+    };
+    let mut results = Vec::with_capacity(seeds.len());
+    for seed in seeds {
+        let out = out_dir.as_ref().map(|dir| dir.join(format!("{}-{seed}.mcap", sc.name)));
+        let mut sink = match &out {
+            Some(p) => Some(sink_for(p, &sc, seed, drive)?),
+            None => None,
+        };
+        let summary = py
+            .detach(|| {
+                let drive_of = if d == Mode::Hold { Drive::Hold } else { Drive::Teleop(d) };
+                rust_run_trial(
+                    &sc,
+                    drive_of,
+                    seed,
+                    &ControllerConfig::default(),
+                    sink.as_mut().map(|s| s as &mut dyn sim_touch::TrialSink),
+                )
+            })
+            .map_err(|e| PyRuntimeError::new_err(format!("scenario: {e}")))?;
+        if let (Some(s), Some(p)) = (sink, &out) {
+            finish(s, p)?;
+        }
+        results.push(summary_dict(py, &summary)?);
+    }
+    Ok(results)
+}
+
+/// Validates a scenario file and returns it resolved (every default filled in) as TOML.
+#[pyfunction]
+fn check_scenario(scenario: &str) -> PyResult<String> {
+    Ok(load_scenario(scenario)?.to_toml())
+}
+
+/// bilate's simulated serving world (Rust), lock-step trials from Python.
+#[pymodule]
+fn bilate_sim(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(run_trial, m)?)?;
+    m.add_function(wrap_pyfunction!(run_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(check_scenario, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

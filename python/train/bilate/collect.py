@@ -1,0 +1,104 @@
+"""Demonstrations: teleoperated trials of the simulated operator and partner, one MCAP per
+trial, only successful ones kept (DESIGN §5, paper §IV-A: 20 trials per trained food)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+TRAINED_FOODS = ("salad1", "salad2", "pasta", "orange")
+DRIVES = {"4ch": "teleop-4ch", "possym": "teleop-possym"}
+
+
+class CollectError(Exception):
+    """Bad collection input (one line, exit code 2)."""
+
+
+def default_scenarios() -> Path:
+    """The repository's `scenarios/` folder."""
+    return Path(__file__).resolve().parents[3] / "scenarios"
+
+
+@dataclass
+class CollectConfig:
+    """What to collect."""
+
+    method: str
+    """Bilateral control during collection: `4ch` (SM-4CH, SS-4CH) or `possym`
+    (SM-w/o-Force)."""
+    out: Path
+    """Folder for the kept trials (created; must not already hold trials)."""
+    foods: tuple[str, ...] = TRAINED_FOODS
+    """Foods (scenario file stems in `scenarios`); the paper's four trained foods."""
+    trials_per_food: int = 20
+    """Successful trials to keep per food (paper: 20)."""
+    max_attempts_per_food: int = 200
+    """Stop trying a food after this many attempts (possym succeeds rarely)."""
+    seed: int = 0
+    """First seed; food i uses seeds `seed + 1000 i + k`."""
+    scenarios: Path = field(default_factory=default_scenarios)
+    """Folder of scenario files."""
+
+    def __post_init__(self) -> None:
+        if self.method not in DRIVES:
+            raise CollectError(f"method must be 4ch or possym, got '{self.method}'")
+        if self.trials_per_food < 1:
+            raise CollectError(f"trials-per-food must be at least 1, got {self.trials_per_food}")
+        if self.max_attempts_per_food < self.trials_per_food:
+            raise CollectError("max-attempts-per-food must be at least trials-per-food")
+        for food in self.foods:
+            if not (self.scenarios / f"{food}.toml").is_file():
+                raise CollectError(f"no scenario for food '{food}' in {self.scenarios}")
+
+
+def collect(config: CollectConfig, progress: bool = True) -> dict:
+    """Runs the demonstrations; returns (and writes to OUT/collect.json) the summary."""
+    import bilate_sim
+    from tqdm import tqdm
+
+    out = Path(config.out)
+    if out.exists() and any(out.glob("*.mcap")):
+        raise CollectError(f"{out}: already holds trials; choose an empty folder")
+    partial = out / ".partial"
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir(parents=True)
+    drive = DRIVES[config.method]
+    summary: dict = {"config": {k: str(v) for k, v in asdict(config).items()}, "foods": {}}
+    total = len(config.foods) * config.trials_per_food
+    bar = tqdm(total=total, desc=f"collect {config.method}", unit="trial", disable=not progress)
+    for i, food in enumerate(config.foods):
+        scenario = str(config.scenarios / f"{food}.toml")
+        kept, discarded, reasons = [], 0, Counter()
+        for k in range(config.max_attempts_per_food):
+            if len(kept) == config.trials_per_food:
+                break
+            seed = config.seed + 1000 * i + k
+            file = partial / f"{food}-{seed:05d}.mcap"
+            result = bilate_sim.run_trial(scenario, drive, seed=seed, out=str(file))
+            if result["success"]:
+                file.rename(out / file.name)
+                kept.append(seed)
+                bar.update(1)
+            else:
+                file.unlink()
+                discarded += 1
+                reasons[result["reason"]] += 1
+            bar.set_postfix(food=food, kept=len(kept), discarded=discarded)
+        summary["foods"][food] = {
+            "kept": len(kept),
+            "discarded": discarded,
+            "reasons": dict(reasons),
+            "seeds": kept,
+        }
+    bar.close()
+    shutil.rmtree(partial, ignore_errors=True)
+    kept_total = sum(f["kept"] for f in summary["foods"].values())
+    tried = kept_total + sum(f["discarded"] for f in summary["foods"].values())
+    summary["kept"] = kept_total
+    summary["discarded"] = tried - kept_total
+    summary["success_rate"] = kept_total / tried if tried else 0.0
+    (out / "collect.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
