@@ -122,6 +122,38 @@ def _add_collect(sub: argparse._SubParsersAction) -> None:
     collect.set_defaults(func=_cmd_collect)
 
 
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from bilate.evaluate import EvalConfig, evaluate, markdown_table
+
+    config = EvalConfig(
+        model=args.model,
+        out=args.out,
+        conditions=args.conditions,
+        trials=args.trials,
+        seed=args.seed,
+    )
+    results = evaluate(config, progress=not args.no_progress)
+    sys.stdout.write(markdown_table(results))
+    return EXIT_OK
+
+
+def _add_eval(sub: argparse._SubParsersAction) -> None:
+    ev = sub.add_parser(
+        "eval",
+        help="evaluate a trained policy in closed loop on the paper's conditions",
+        description="Lock-step autonomous trials of the model (policy period and latency "
+        "20 ms, emulated) on the 12 conditions of the paper's Table III, or on scenario "
+        "files; writes OUT/results.json (every verdict) and OUT/table.md.",
+    )
+    ev.add_argument("--model", required=True, type=Path, metavar="MODEL_DIR")
+    ev.add_argument("--conditions", default="paper", help="'paper' or comma-separated files")
+    ev.add_argument("--trials", type=int, default=5, metavar="N", help="trials per condition")
+    ev.add_argument("--seed", type=int, default=1000, metavar="N")
+    ev.add_argument("--out", required=True, type=Path, metavar="DIR")
+    ev.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ev.set_defaults(func=_cmd_eval)
+
+
 def _add_train(sub: argparse._SubParsersAction) -> None:
     train = sub.add_parser(
         "train",
@@ -200,6 +232,7 @@ def _is_input_error(exc: Exception) -> bool:
         ("bilate.train", "TrainError"),
         ("bilate.policy", "PolicyError"),
         ("bilate.collect", "CollectError"),
+        ("bilate.evaluate", "EvalError"),
     ):
         loaded = sys.modules.get(module)
         if loaded is not None and isinstance(exc, getattr(loaded, name)):
@@ -250,6 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--seed", type=int, default=0, help="seed of the train/validation split")
     info.set_defaults(func=_cmd_dataset_info)
     _add_collect(sub)
+    _add_eval(sub)
     _add_train(sub)
     return parser
 

@@ -13,6 +13,8 @@ use daemon::control::{ControlRequest, LoopStatus, RequestKind};
 use daemon::ipc::ControlClient;
 
 pub const LONG: Duration = Duration::from_secs(60);
+/// Timeout of one control request inside a polling loop.
+pub const SHORT: Duration = Duration::from_secs(2);
 pub const TARGET: [f64; 3] = [0.2, 0.7, 0.4];
 pub const TARGET_ARG: &str = "0.2,0.7,0.4";
 
@@ -133,7 +135,14 @@ impl Daemon {
     }
 
     pub fn request(&self, request: &ControlRequest) -> daemon::control::ControlResponse {
-        self.control().request(request, LONG).expect("control answer")
+        let client = self.control();
+        let start = Instant::now();
+        loop {
+            match client.request(request, SHORT) {
+                Ok(r) => return r,
+                Err(e) => assert!(start.elapsed() < LONG, "no control answer: {e:?}"),
+            }
+        }
     }
 
     pub fn status(&self) -> LoopStatus {
@@ -145,14 +154,19 @@ impl Daemon {
         let client = self.control();
         let start = Instant::now();
         loop {
-            let s = client
-                .request(&ControlRequest::new(RequestKind::Status, 0, 0), LONG)
-                .unwrap()
-                .status;
-            if pred(&s) {
-                return s;
+            // A request sent before the daemon's control server is up is never answered:
+            // ask with a short timeout and ask again (a loaded machine starts slowly).
+            match client.request(&ControlRequest::new(RequestKind::Status, 0, 0), SHORT) {
+                Ok(r) if pred(&r.status) => return r.status,
+                Ok(r) => assert!(
+                    start.elapsed() < LONG,
+                    "timed out waiting for {what}; last status {:?}",
+                    r.status
+                ),
+                Err(e) => {
+                    assert!(start.elapsed() < LONG, "no status while waiting for {what}: {e:?}")
+                }
             }
-            assert!(start.elapsed() < LONG, "timed out waiting for {what}; last status {s:?}");
             std::thread::sleep(Duration::from_millis(10));
         }
     }

@@ -1,0 +1,157 @@
+"""Evaluation: lock-step autonomous trials of a trained policy on the paper's conditions
+(Table III) or on condition files of one's own, with the policy's 20 ms period and latency
+emulated; the judge's verdicts as JSON and a Markdown table in the paper's shape."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from bilate.collect import default_scenarios
+
+#: The paper's 12 conditions (Table III): (group, scenario file stem).
+PAPER_CONDITIONS: tuple[tuple[str, str], ...] = (
+    ("Trained objects", "salad1"),
+    ("Trained objects", "salad2"),
+    ("Trained objects", "pasta"),
+    ("Trained objects", "orange"),
+    ("Untrained objects", "pingpong"),
+    ("Untrained objects", "rubberball"),
+    ("Untrained objects", "towel"),
+    ("Untrained objects", "spongecake"),
+    ("Spoon +2 cm, untrained", "spoon-long-pingpong"),
+    ("Spoon +2 cm, untrained", "spoon-long-rubberball"),
+    ("Plate +2 cm, untrained", "plate-high-pingpong"),
+    ("Plate +2 cm, untrained", "plate-high-rubberball"),
+)
+
+
+class EvalError(Exception):
+    """Bad evaluation input (one line, exit code 2)."""
+
+
+@dataclass
+class EvalConfig:
+    """What to evaluate."""
+
+    model: Path
+    """Model folder (model.json + model.safetensors)."""
+    out: Path
+    """Folder for results.json and table.md."""
+    conditions: str = "paper"
+    """`paper` (the 12 conditions of Table III) or comma-separated scenario files."""
+    trials: int = 5
+    """Trials per condition (paper: 5)."""
+    seed: int = 1000
+    """First seed; condition i uses seeds `seed + 100 i + k` (disjoint from collection's)."""
+    scenarios: Path = field(default_factory=default_scenarios)
+    """Folder of the paper's scenario files."""
+
+    def __post_init__(self) -> None:
+        if self.trials < 1:
+            raise EvalError(f"trials must be at least 1, got {self.trials}")
+
+    def condition_list(self) -> list[tuple[str, Path]]:
+        """(group, scenario file) of every condition."""
+        if self.conditions == "paper":
+            items = [(g, self.scenarios / f"{s}.toml") for g, s in PAPER_CONDITIONS]
+        else:
+            items = [("Conditions", Path(p)) for p in self.conditions.split(",") if p]
+        for _, path in items:
+            if not path.is_file():
+                raise EvalError(f"condition file {path} not found")
+        return items
+
+
+class _Adapter:
+    """A trained Policy as bilate_sim expects it: act(list) -> list."""
+
+    def __init__(self, policy) -> None:
+        self.policy = policy
+
+    def reset(self) -> None:
+        self.policy.reset()
+
+    def act(self, slave: list[float]) -> list[float]:
+        return [float(x) for x in self.policy.act(np.asarray(slave, dtype=np.float64))]
+
+
+def evaluate(config: EvalConfig, progress: bool = True) -> dict:
+    """Runs every trial of every condition; writes OUT/results.json and OUT/table.md."""
+    import bilate_sim
+    import torch
+    from tqdm import tqdm
+
+    from bilate.policy import Policy
+
+    torch.set_num_threads(1)  # one policy step at a time: threads only add latency
+    conditions = config.condition_list()
+    policy = Policy.load(config.model)
+    method = policy.method
+    adapter = _Adapter(policy)
+    rows = []
+    bar = tqdm(
+        total=len(conditions) * config.trials,
+        desc=f"eval {method}",
+        unit="trial",
+        disable=not progress,
+    )
+    for i, (group, path) in enumerate(conditions):
+        verdicts = []
+        for k in range(config.trials):
+            seed = config.seed + 100 * i + k
+            r = bilate_sim.run_trial(str(path), "autonomous", seed=seed, policy=adapter, law=method)
+            verdicts.append({"seed": seed, **r})
+            bar.update(1)
+        ok = sum(v["success"] for v in verdicts)
+        rows.append(
+            {
+                "group": group,
+                "condition": path.stem,
+                "successes": ok,
+                "trials": len(verdicts),
+                "reasons": dict(Counter(v["reason"] for v in verdicts if not v["success"])),
+                "verdicts": verdicts,
+            }
+        )
+    bar.close()
+    total_ok = sum(r["successes"] for r in rows)
+    total = sum(r["trials"] for r in rows)
+    results = {
+        "model": str(config.model),
+        "method": method,
+        "conditions": config.conditions,
+        "trials_per_condition": config.trials,
+        "seed": config.seed,
+        "rows": rows,
+        "total": {
+            "successes": total_ok,
+            "trials": total,
+            "rate": total_ok / total if total else 0.0,
+        },
+    }
+    out = Path(config.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
+    (out / "table.md").write_text(markdown_table(results))
+    return results
+
+
+def markdown_table(results: dict) -> str:
+    """Table III's shape: conditions as rows, `rate (k/n)`, totals, failure reasons."""
+    m = results["method"]
+    lines = [f"| Condition | Object | {m} | failures |", "|---|---|---|---|"]
+    for r in results["rows"]:
+        rate = 100.0 * r["successes"] / r["trials"]
+        why = ", ".join(f"{k} {v}" for k, v in sorted(r["reasons"].items())) or "—"
+        lines.append(
+            f"| {r['group']} | {r['condition']} | {rate:.0f} ({r['successes']}/"
+            f"{r['trials']}) | {why} |"
+        )
+    t = results["total"]
+    lines.append(f"| **Total** | | **{100 * t['rate']:.1f} ({t['successes']}/{t['trials']})** | |")
+    return "\n".join(lines) + "\n"

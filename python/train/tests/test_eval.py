@@ -1,0 +1,69 @@
+"""`bilate eval`: a policy trained on a tiny recorded data set runs the paper's 12
+conditions in closed loop; 60 verdicts, a table in Table III's shape, deterministic."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from bilate.collect import CollectConfig, collect
+from bilate.evaluate import EvalConfig, EvalError, evaluate
+from bilate.train import TrainConfig, train
+
+
+@pytest.fixture(scope="module")
+def tiny_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("eval")
+    collect(
+        CollectConfig(
+            method="4ch", out=root / "demos", foods=("salad1", "pasta"), trials_per_food=1
+        ),
+        progress=False,
+    )
+    cfg = TrainConfig(method="sm-4ch", epochs=2, val_fraction=0.0)
+    train(root / "demos", root / "model", cfg, progress=False)
+    return root / "model"
+
+
+def test_eval_runs_the_paper_conditions_and_writes_60_verdicts(tiny_model: Path, tmp_path: Path):
+    res = evaluate(EvalConfig(model=tiny_model, out=tmp_path / "a"), progress=False)
+    assert len(res["rows"]) == 12
+    assert sum(len(r["verdicts"]) for r in res["rows"]) == 60
+    assert res["total"]["trials"] == 60
+    for r in res["rows"]:
+        assert r["successes"] + sum(r["reasons"].values()) == r["trials"]
+    table = (tmp_path / "a" / "table.md").read_text().splitlines()
+    assert len(table) == 2 + 12 + 1 and "Total" in table[-1]
+    saved = json.loads((tmp_path / "a" / "results.json").read_text())
+    assert saved["method"] == "sm-4ch"
+    again = evaluate(
+        EvalConfig(model=tiny_model, out=tmp_path / "b", conditions="paper", trials=1),
+        progress=False,
+    )
+    first = [r["verdicts"][0]["hash"] for r in res["rows"]]
+    assert [r["verdicts"][0]["hash"] for r in again["rows"]] == first, "same seed, same runs"
+
+
+def test_bad_eval_input_is_one_line_and_exit_2(tmp_path: Path):
+    with pytest.raises(EvalError, match="not found"):
+        EvalConfig(model=tmp_path, out=tmp_path, conditions="nope.toml").condition_list()
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bilate.cli",
+            "eval",
+            "--model",
+            str(tmp_path / "none"),
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 2 and done.stderr.count("\n") == 1
