@@ -273,6 +273,45 @@ fn run_batch<'py>(
     Ok(results)
 }
 
+/// The native Rust LSTM (`crates/policy`) over the same model folder as the torch policy:
+/// `act(slave9) -> command9` with the LSTM state carried, `reset()` for a new episode.
+#[pyclass(name = "NativePolicy", unsendable)]
+struct PyNativePolicy {
+    inner: policy::NativePolicy,
+}
+
+#[pymethods]
+impl PyNativePolicy {
+    #[new]
+    fn new(model_dir: PathBuf) -> PyResult<Self> {
+        let inner = policy::NativePolicy::load(&model_dir)
+            .map_err(|e| PyValueError::new_err(format!("model_dir: {e}")))?;
+        Ok(Self { inner })
+    }
+
+    /// The model's method ("sm-4ch", "ss-4ch", "sm-wo-force").
+    #[getter]
+    fn method(&self) -> &'static str {
+        self.inner.header().method.as_str()
+    }
+
+    /// Forget the LSTM state (a new episode).
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// One policy step: the slave's (θ, θ̇, τ) → the command (θ, θ̇, τ).
+    fn act(&mut self, slave: Vec<f64>) -> PyResult<Vec<f64>> {
+        let s: [f64; 9] = slave.as_slice().try_into().map_err(|_| {
+            PyValueError::new_err(format!("slave must have 9 numbers, got {}", slave.len()))
+        })?;
+        if s.iter().any(|x| !x.is_finite()) {
+            return Err(PyValueError::new_err("slave must be finite"));
+        }
+        Ok(self.inner.step(&s).to_vec())
+    }
+}
+
 /// Validates a scenario file and returns it resolved (every default filled in) as TOML.
 #[pyfunction]
 fn check_scenario(scenario: &str) -> PyResult<String> {
@@ -285,6 +324,7 @@ fn bilate_sim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_trial, m)?)?;
     m.add_function(wrap_pyfunction!(run_batch, m)?)?;
     m.add_function(wrap_pyfunction!(check_scenario, m)?)?;
+    m.add_class::<PyNativePolicy>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

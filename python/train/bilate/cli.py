@@ -154,6 +154,35 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
     ev.set_defaults(func=_cmd_eval)
 
 
+def _cmd_policy_serve(args: argparse.Namespace) -> int:
+    from bilate.serve import ServeConfig, main_json
+
+    config = ServeConfig(
+        model=args.model, prefix=args.prefix, backend=args.backend, max_frames=args.max_frames
+    )
+    print(main_json(config))
+    return EXIT_OK
+
+
+def _add_policy(sub: argparse._SubParsersAction) -> None:
+    policy = sub.add_parser("policy", help="the policy host (subcommand: serve)")
+    psub = policy.add_subparsers(
+        dest="policy_command", metavar="SUBCOMMAND", parser_class=_Parser, required=True
+    )
+    serve = psub.add_parser(
+        "serve",
+        help="answer bilated's state frames with a trained policy over shared memory",
+        description="Subscribe to PREFIX/state, answer every frame on PREFIX/command with the "
+        "policy's command (LSTM state carried, reset on a new episode). Runs until "
+        "SIGTERM/SIGINT (or --max-frames), then prints its counters as JSON.",
+    )
+    serve.add_argument("--model", required=True, type=Path, metavar="MODEL_DIR")
+    serve.add_argument("--backend", default="torch", choices=["torch", "native"])
+    serve.add_argument("--prefix", default="bilate/")
+    serve.add_argument("--max-frames", type=int, default=0, metavar="N")
+    serve.set_defaults(func=_cmd_policy_serve)
+
+
 def _add_train(sub: argparse._SubParsersAction) -> None:
     train = sub.add_parser(
         "train",
@@ -233,6 +262,7 @@ def _is_input_error(exc: Exception) -> bool:
         ("bilate.policy", "PolicyError"),
         ("bilate.collect", "CollectError"),
         ("bilate.evaluate", "EvalError"),
+        ("bilate.serve", "ServeError"),
     ):
         loaded = sys.modules.get(module)
         if loaded is not None and isinstance(exc, getattr(loaded, name)):
@@ -284,6 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
     info.set_defaults(func=_cmd_dataset_info)
     _add_collect(sub)
     _add_eval(sub)
+    _add_policy(sub)
     _add_train(sub)
     return parser
 

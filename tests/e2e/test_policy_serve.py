@@ -1,0 +1,126 @@
+"""The policy host end to end: `bilated run` (autonomous, the serving world) with
+`bilate policy serve` attached answers every state frame; killing the host sends the
+daemon to hold while its loop goes on."""
+
+from __future__ import annotations
+
+import json
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from bilate.collect import CollectConfig, collect
+from bilate.train import TrainConfig, train
+from conftest import ROOT, bilated
+from mcap.reader import make_reader
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("serve")
+    collect(
+        CollectConfig(
+            method="4ch", out=root / "demos", foods=("salad1",), trials_per_food=1
+        ),
+        progress=False,
+    )
+    train(
+        root / "demos",
+        root / "model",
+        TrainConfig(method="sm-4ch", epochs=2, val_fraction=0.0),
+        progress=False,
+    )
+    return root / "model"
+
+
+def _config(tmp: Path, prefix: str) -> Path:
+    cfg = tmp / "bilated.toml"
+    cfg.write_text(
+        f'[loop]\nmode = "autonomous"\nmethod = "sm-4ch"\n\n[ipc]\nprefix = "{prefix}"\n\n'
+        "[rt]\nsched_fifo = false\nlock_memory = false\n\n"
+        f'[recording]\nstart = true\ndir = "{tmp / "rec"}"\n\n'
+        '[backend]\nkind = "sim-touch"\n\n'
+        f'[backend.sim_touch]\nscenario = "{ROOT / "scenarios/salad1.toml"}"\nseed = 1\n'
+    )
+    return cfg
+
+
+def _sources(tmp: Path) -> list[str]:
+    files = sorted((tmp / "rec").glob("*.mcap"))
+    out = []
+    for f in files:
+        with f.open("rb") as fh:
+            for _, channel, message in make_reader(fh).iter_messages(
+                topics=["/slave/command"]
+            ):
+                assert channel.topic == "/slave/command"
+                out.append(json.loads(message.data)["source"])
+    return out
+
+
+@pytest.mark.parametrize("backend", ["torch", "native"])
+def test_the_policy_host_drives_the_daemon_and_its_death_means_hold(
+    model: Path, tmp_path: Path, backend: str
+):
+    prefix = f"e2e-serve-{backend}-{os.getpid()}-{time.monotonic_ns() % 10**9}/"
+    daemon = subprocess.Popen(
+        [
+            str(bilated()),
+            "run",
+            "--config",
+            str(_config(tmp_path, prefix)),
+            "--duration",
+            "14",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    host = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "bilate.cli",
+            "policy",
+            "serve",
+            "--model",
+            str(model),
+            "--prefix",
+            prefix,
+            "--backend",
+            backend,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    # Wait until the host has loaded its model and connected, let it drive for 2.5 s, kill it.
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([host.stderr], [], [], 1.0)
+        if ready and "bilate policy serve:" in host.stderr.readline():
+            break
+        assert host.poll() is None, host.stderr.read()
+    else:
+        pytest.fail("the policy host never connected")
+    time.sleep(2.5)
+    host.send_signal(signal.SIGKILL)
+    host.wait(timeout=30)
+    out, err = daemon.communicate(timeout=120)
+    assert daemon.returncode == 0, err
+    status = json.loads([line for line in out.splitlines() if line.startswith("{")][-1])
+    sources = _sources(tmp_path)
+    assert len(sources) >= 13900, f"the loop kept running: {len(sources)} samples"
+    assert sources.count("policy") > 1500, "the host's commands drove the slave"
+    first_policy = sources.index("policy")
+    last_policy = len(sources) - 1 - sources[::-1].index("policy")
+    after = sources[last_policy + 1 :]
+    assert after and set(after) <= {"hold", "safe_stop"}, "after the host died: hold"
+    assert "hold" in after
+    assert first_policy < last_policy
+    assert status["status"]["commands_accepted"] > 50
