@@ -43,14 +43,21 @@ bench: setup system-deps
 	bench/loop_jitter.sh 30 80
 	$(CARGO) bench -p daemon --bench roundtrip
 
-demo: build
-	@echo "bilate: the end-to-end experiment (bilate experiment --quick) is not built yet;"
-	@echo "        for now make demo runs one recorded 4ch demonstration and its replay."
-	mkdir -p out/demo && rm -f out/demo/salad1.mcap out/demo/replay.mcap
+# Until `bilate experiment --quick` lands (issue 7), the demo runs the pipeline it will
+# automate, small: one recorded demonstration and its replay; 4ch demonstrations of the
+# four trained foods; an SM-4CH model; its closed-loop evaluation on the paper's 12
+# conditions (the Table III-shaped table is printed at the end).
+DEMO := out/demo
+demo: build py-bridge
+	rm -rf $(DEMO) && mkdir -p $(DEMO)
 	target/debug/bilated sim --scenario scenarios/salad1.toml --method teleop-4ch --seed 3 \
-	    --json --out out/demo/salad1.mcap
+	    --json --out $(DEMO)/salad1.mcap
 	target/debug/bilated sim --scenario scenarios/salad1.toml --method autonomous \
-	    --replay out/demo/salad1.mcap --seed 3 --json --out out/demo/replay.mcap
+	    --replay $(DEMO)/salad1.mcap --seed 3 --json --out $(DEMO)/replay.mcap
+	$(VENV)/bin/bilate collect --method 4ch --trials-per-food 5 --out $(DEMO)/demos-4ch
+	$(VENV)/bin/bilate train --method sm-4ch --target residual --data $(DEMO)/demos-4ch \
+	    --out $(DEMO)/model-sm-4ch --epochs 30 > $(DEMO)/train.json
+	$(VENV)/bin/bilate eval --model $(DEMO)/model-sm-4ch --trials 5 --out $(DEMO)/eval-sm-4ch
 
 clean:
 	$(CARGO) clean
