@@ -9,6 +9,7 @@ CARGO ?= cargo
 
 include mk/python.mk
 include mk/system.mk
+-include mk/reliability.mk
 
 rust-toolchain:
 	@command -v $(CARGO) >/dev/null || { echo "make: cargo not found: install Rust (rustup) first" >&2; exit 2; }
