@@ -396,6 +396,10 @@ impl SimConfig {
     }
 }
 
+/// Largest config file read [bytes]: configs are a few kB; a larger file, or an endless one
+/// such as `/dev/zero`, is refused instead of read into memory without end.
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
 /// Why a configuration file was refused. Every message names the file and the key.
 #[derive(Debug, Error)]
 pub enum ConfigError {
@@ -406,6 +410,14 @@ pub enum ConfigError {
         path: PathBuf,
         /// The I/O error.
         source: std::io::Error,
+    },
+    /// The file is larger than [`MAX_CONFIG_BYTES`] (or endless, like `/dev/zero`).
+    #[error("{}: not a config file: larger than {max_bytes} bytes", path.display())]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// The limit [bytes].
+        max_bytes: u64,
     },
     /// The TOML does not parse or does not fit the schema (unknown key, wrong type).
     #[error("{}: {message}", path.display())]
@@ -449,10 +461,17 @@ fn positive(key: &str, v: f64) -> Result<(), InvalidValue> {
 }
 
 impl DaemonConfig {
-    /// Reads, parses and validates a config file.
+    /// Reads (at most [`MAX_CONFIG_BYTES`]), parses and validates a config file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path)
+        use std::io::Read;
+        let mut text = String::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_CONFIG_BYTES + 1).read_to_string(&mut text))
             .map_err(|source| ConfigError::Read { path: path.to_path_buf(), source })?;
+        if text.len() as u64 > MAX_CONFIG_BYTES {
+            let path = path.to_path_buf();
+            return Err(ConfigError::TooLarge { path, max_bytes: MAX_CONFIG_BYTES });
+        }
         Self::parse(&text, path)
     }
 

@@ -223,6 +223,14 @@ pub enum ScenarioError {
         /// Cause.
         source: std::io::Error,
     },
+    /// The file is larger than [`MAX_SCENARIO_BYTES`] (or endless, like `/dev/zero`).
+    #[error("{path}: not a scenario file: larger than {max_bytes} bytes")]
+    TooLarge {
+        /// File.
+        path: String,
+        /// The limit [bytes].
+        max_bytes: u64,
+    },
     /// Not valid TOML, an unknown key, or a wrong type.
     #[error("{path}: {message}")]
     Parse {
@@ -243,12 +251,23 @@ pub enum ScenarioError {
     },
 }
 
+/// Largest scenario file read [bytes]: scenarios are a few kB; a larger file, or an endless
+/// one such as `/dev/zero`, is refused instead of read into memory without end.
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
+
 impl Scenario {
-    /// Reads and validates a scenario file.
+    /// Reads and validates a scenario file (at most [`MAX_SCENARIO_BYTES`]).
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        use std::io::Read;
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| ScenarioError::Io { path: shown.clone(), source })?;
+        let io = |source| ScenarioError::Io { path: shown.clone(), source };
+        let mut text = String::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_SCENARIO_BYTES + 1).read_to_string(&mut text))
+            .map_err(io)?;
+        if text.len() as u64 > MAX_SCENARIO_BYTES {
+            return Err(ScenarioError::TooLarge { path: shown, max_bytes: MAX_SCENARIO_BYTES });
+        }
         Self::from_toml(&text, &shown)
     }
 
