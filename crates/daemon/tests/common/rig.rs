@@ -111,10 +111,25 @@ pub fn rig_with_io(
     slow: Option<(u64, u64)>,
     io: Option<Box<dyn PolicyIo>>,
 ) -> Rig {
+    rig_with_backend(mode, target, sink, slow, io, |_| (), |b| b)
+}
+
+/// Like [`rig_with_io`], with the config edited by `configure` and the backend wrapped by
+/// `wrap` (a probe of what reaches the devices).
+pub fn rig_with_backend(
+    mode: ModeName,
+    target: [f64; 3],
+    sink: Option<RecordSink>,
+    slow: Option<(u64, u64)>,
+    io: Option<Box<dyn PolicyIo>>,
+    configure: impl FnOnce(&mut DaemonConfig),
+    wrap: impl FnOnce(Box<dyn DeviceBackend>) -> Box<dyn DeviceBackend>,
+) -> Rig {
     let mut config = DaemonConfig::default();
     config.control.mode = mode;
+    configure(&mut config);
     let clock = FakeClock::new(1_000_000_000);
-    let mut backend = daemon::backend::build(&config.backend);
+    let mut backend = wrap(daemon::backend::build(&config.backend));
     if let Some((at, extra_ns)) = slow {
         backend = Box::new(SlowOnce { inner: backend, clock: clock.clone(), at, extra_ns, n: 0 });
     }
