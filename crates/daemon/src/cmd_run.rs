@@ -33,6 +33,8 @@ pub fn main(args: Args) -> ExitCode {
             );
         }
     }
+    // Before anything is created: recordings 0660, directories 0770 (docs/security.md).
+    daemon::access::restrict_umask();
     if let Err(e) = daemon::signals::install() {
         return crate::fail(1, format!("cannot install signal handlers: {e}"));
     }
@@ -74,6 +76,7 @@ pub fn main(args: Args) -> ExitCode {
                 "messages": r.report.as_ref().map(|x| x.summary.messages),
                 "dropped_records": r.report.as_ref().map(|x| x.dropped_records),
                 "complete": r.report.as_ref().is_some_and(|x| x.failure.is_none()),
+                "failure": r.report.as_ref().and_then(|x| x.failure.as_ref()).map(|f| supervisor::error_chain(f)),
             })
         })
         .collect();
@@ -93,7 +96,10 @@ pub fn main(args: Args) -> ExitCode {
                 r.path.display(),
                 rep.summary.messages,
                 rep.dropped_records,
-                rep.failure.as_ref().map(|f| format!(", writer failed: {f}")).unwrap_or_default()
+                rep.failure
+                    .as_ref()
+                    .map(|f| format!(", writer failed: {}", supervisor::error_chain(f)))
+                    .unwrap_or_default()
             ),
             None => eprintln!(
                 "bilated: recording {}: the writer thread panicked; recover the file",

@@ -160,6 +160,10 @@ pub struct LoopStatus {
     pub commands_accepted: u64,
     /// Valid frames replaced by a newer one before use.
     pub commands_superseded: u64,
+    /// Frames dropped before the loop saw them: the I/O thread's queue to the loop was full
+    /// (a client sending faster than the loop takes `ipc.command_buffer + 2` frames per
+    /// period). Frames iceoryx2 overwrote in its own buffer are not counted.
+    pub commands_overflowed: u64,
     /// Dropped: NaN/Inf, out of range or wrong dims (`Command::validate`).
     pub dropped_invalid: u64,
     /// Dropped: `seq`/`time_ns` not one of the recent state frames.
@@ -184,6 +188,8 @@ pub struct LoopStatus {
     pub sensor_fault_periods: u64,
     /// Records the recorder queue dropped (this recording).
     pub record_dropped: u64,
+    /// Recordings stopped because their writer failed (disk full, file too large, I/O error).
+    pub recording_failures: u64,
     /// Events not recorded (string pool empty).
     pub events_dropped: u64,
     /// Iterations whose work overran the next deadline.

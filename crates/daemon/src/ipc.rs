@@ -113,6 +113,12 @@ pub trait PolicyIo {
     fn publish_state(&mut self, frame: &StateFrame) -> bool;
     /// The next received command frame, if any (never blocks).
     fn receive_command(&mut self) -> Option<CommandFrame>;
+    /// Command frames received from iceoryx2 but dropped before the loop saw them (a client
+    /// sending faster than the loop takes them). Frames iceoryx2 itself overwrote in the
+    /// subscriber buffer (safe overflow) are not visible to the daemon and not counted.
+    fn commands_overflowed(&self) -> u64 {
+        0
+    }
 }
 
 /// No IPC (tests, or a loop without clients).
@@ -396,19 +402,25 @@ pub struct ThreadedPolicyIo {
     states: rtrb::Producer<StateFrame>,
     commands: rtrb::Consumer<CommandFrame>,
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    overflowed: std::sync::Arc<std::sync::atomic::AtomicU64>,
     handle: Option<std::thread::JoinHandle<()>>,
 }
 
 impl ThreadedPolicyIo {
     /// Starts the I/O thread with [`IceoryxPolicyIo::open`]`(config, node_name)`.
     pub fn spawn(config: &IpcConfig, node_name: &str, poll: Duration) -> Result<Self, IpcError> {
-        use std::sync::atomic::{AtomicBool, Ordering};
+        use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
         let (states, mut state_rx) = rtrb::RingBuffer::<StateFrame>::new(16);
         let (mut command_tx, commands) = rtrb::RingBuffer::<CommandFrame>::new(64);
         let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let overflowed = std::sync::Arc::new(AtomicU64::new(0));
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-        let (config, node_name, thread_stop) =
-            (config.clone(), node_name.to_string(), std::sync::Arc::clone(&stop));
+        let (config, node_name, thread_stop, thread_overflowed) = (
+            config.clone(),
+            node_name.to_string(),
+            std::sync::Arc::clone(&stop),
+            std::sync::Arc::clone(&overflowed),
+        );
         let handle = std::thread::Builder::new()
             .name("bilated-ipc".into())
             .spawn(move || {
@@ -427,9 +439,11 @@ impl ThreadedPolicyIo {
                         io.publish_state(&frame);
                     }
                     while let Some(frame) = io.receive_command() {
-                        // A full ring (the loop stalled) drops the newest; the loop counts
-                        // what it receives.
-                        let _ = command_tx.push(frame);
+                        // A full ring (a flooding client, or a stalled loop) drops the
+                        // newest frame and counts it; the loop counts what it receives.
+                        if command_tx.push(frame).is_err() {
+                            thread_overflowed.fetch_add(1, Ordering::Relaxed);
+                        }
                     }
                     // Woken at once by `publish_state` (unpark), else every `poll`.
                     std::thread::park_timeout(poll);
@@ -437,7 +451,7 @@ impl ThreadedPolicyIo {
             })
             .map_err(|e| IpcError { what: "spawn the I/O thread".into(), detail: e.to_string() })?;
         match ready_rx.recv() {
-            Ok(Ok(())) => Ok(Self { states, commands, stop, handle: Some(handle) }),
+            Ok(Ok(())) => Ok(Self { states, commands, stop, overflowed, handle: Some(handle) }),
             Ok(Err(e)) => Err(e),
             Err(_) => {
                 Err(IpcError { what: "start the I/O thread".into(), detail: "it ended".into() })
@@ -458,6 +472,10 @@ impl PolicyIo for ThreadedPolicyIo {
 
     fn receive_command(&mut self) -> Option<CommandFrame> {
         self.commands.pop().ok()
+    }
+
+    fn commands_overflowed(&self) -> u64 {
+        self.overflowed.load(std::sync::atomic::Ordering::Relaxed)
     }
 }
 

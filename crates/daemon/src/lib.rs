@@ -3,8 +3,9 @@
 //! typed TOML configuration ([`config`]), the iceoryx2 services and their payloads ([`ipc`],
 //! [`control`]), the command watchdog ([`watchdog`]), timing statistics ([`stats`]), systemd
 //! notification ([`notify`]), real-time set-up ([`rt`]), signal handling ([`signals`]) and
-//! the device backends ([`backend`]); the subcommands live in `cmd_*` modules of the binary.
+//! the device backends ([`backend`]), file and shared-memory access ([`access`]); the subcommands live in `cmd_*` modules of the binary.
 
+pub mod access;
 pub mod backend;
 pub mod backend_touch;
 pub mod clock;

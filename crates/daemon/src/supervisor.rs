@@ -18,9 +18,10 @@ use std::thread;
 use std::time::{Duration, Instant};
 
 use bilateral::{BilateralController, ControllerConfigError};
-use recorder::{RecordSink, Recorder, RecorderReport, RunMetadata, StartError};
+use recorder::{RecordSink, Recorder, RecorderReport, RunMetadata, StartError, WriterStatus};
 use thiserror::Error;
 
+use crate::access;
 use crate::backend;
 use crate::clock::MonotonicClock;
 use crate::config::{DaemonConfig, ModeName, method_from_code};
@@ -112,6 +113,7 @@ struct Control<'a> {
     file_counter: u32,
     stale_replies: usize,
     last_status: LoopStatus,
+    recording_failures: u64,
 }
 
 /// Runs the daemon until `stop` is set (SIGTERM/SIGINT) or the duration is over.
@@ -128,6 +130,15 @@ pub fn run(
             sweep.cleaned, sweep.failed
         );
     }
+    // The first node of a domain creates iceoryx2's world-accessible management segment:
+    // restrict it before any service exists (docs/security.md).
+    let access = access::restrict_shared_memory();
+    for path in &access.foreign_open {
+        eprintln!(
+            "bilated: warning: {} is accessible to every user and owned by another one; only its owner (or root) can restrict it (docs/security.md)",
+            path.display()
+        );
+    }
     let server = ControlServer::open(ctl_node, &config.ipc.prefix)?;
     let (mailbox, mailbox_client) = rt_loop::mailbox();
     let shared = Arc::new(LoopShared::default());
@@ -141,6 +152,7 @@ pub fn run(
         file_counter: 0,
         stale_replies: 0,
         last_status: LoopStatus::default(),
+        recording_failures: 0,
     };
     let mut first_sink = None;
     if config.recording.start {
@@ -188,10 +200,11 @@ pub fn run(
     control.serve(&server, &mut filler, &handle);
 
     let joined = handle.join().map_err(|_| RunError::LoopPanicked)?;
-    let (outcome, sink) = joined.ok_or(RunError::LoopPanicked)?;
+    let (mut outcome, sink) = joined.ok_or(RunError::LoopPanicked)?;
     control.drain_replies();
     drop(sink);
     control.finish_recording();
+    outcome.status.recording_failures = control.recording_failures;
     Ok(RunReport { outcome, recordings: control.closed, sweep, rt: rt_report })
 }
 
@@ -228,6 +241,22 @@ fn build_loop(
         max_commands_per_iteration: config.ipc.command_buffer + 2,
     };
     Ok(RtLoop::new(settings, backend, controller, gate, io, Some(mailbox), pool, sink, shared))
+}
+
+/// An error and its sources on one line (`…: write failed: I/O error…: No space left on
+/// device (os error 28)`).
+pub fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        let part = s.to_string();
+        if !text.contains(&part) {
+            text.push_str(": ");
+            text.push_str(&part);
+        }
+        source = s.source();
+    }
+    text
 }
 
 /// The run metadata written into every recording.
@@ -285,6 +314,29 @@ impl Control<'_> {
         if let Some(Recording { recorder, path }) = self.recording.take() {
             let report = recorder.finish().ok();
             self.closed.push(RecordingReport { path, report });
+        }
+    }
+
+    /// A recording whose writer failed (disk full, file too large, I/O error) is stopped:
+    /// the loop lets go of its sink, the file keeps every chunk completed before the failure
+    /// (the recorder salvages it), one `bilated: error:` line names the file and the cause,
+    /// and `recording_failures` counts it. The loop never waits on the dead writer.
+    fn stop_failed_recording(&mut self) {
+        let failed =
+            self.recording.as_ref().is_some_and(|r| r.recorder.status() == WriterStatus::Failed);
+        if !failed {
+            return;
+        }
+        let reply = self.ask(LoopRequest::Detach);
+        drop(reply.sink);
+        self.finish_recording();
+        self.recording_failures += 1;
+        if let Some(RecordingReport { path, report: Some(rep) }) = self.closed.last() {
+            let cause = rep.failure.as_ref().map(|f| error_chain(f)).unwrap_or_default();
+            eprintln!(
+                "bilated: error: recording {} stopped: {cause}; every chunk completed before the failure is kept (bilated recover FILE OUT); the loop goes on",
+                path.display()
+            );
         }
     }
 
@@ -477,10 +529,16 @@ impl Control<'_> {
                     last_ping = Instant::now();
                 }
             }
-            server.poll(|request| self.respond(request));
+            server.poll(|request| {
+                let mut response = self.respond(request);
+                response.status.recording_failures = self.recording_failures;
+                response
+            });
+            self.stop_failed_recording();
             filler.refill();
             if last_sweep.elapsed() >= Duration::from_secs(2) {
                 ipc::sweep_dead_nodes(server.node());
+                access::restrict_shared_memory();
                 last_sweep = Instant::now();
             }
             thread::sleep(Duration::from_millis(1));

@@ -31,10 +31,16 @@ pub fn repo_root() -> PathBuf {
 }
 
 /// A config: `mode`, services under `prefix`, recording into `dir/rec` from the start, no
-/// real-time privileges (tests share two cores), plus `extra` tables.
+/// real-time privileges (tests share two cores) unless `extra` has an `[rt]` table of its
+/// own, plus `extra` tables.
 pub fn config_text(prefix: &str, dir: &Path, mode: &str, extra: &str) -> String {
+    let rt = if extra.contains("[rt]") {
+        ""
+    } else {
+        "[rt]\nsched_fifo = false\nlock_memory = false\n\n"
+    };
     format!(
-        "[loop]\nmode = \"{mode}\"\n\n[ipc]\nprefix = \"{prefix}\"\n\n[rt]\nsched_fifo = false\nlock_memory = false\n\n\
+        "[loop]\nmode = \"{mode}\"\n\n[ipc]\nprefix = \"{prefix}\"\n\n{rt}\
          [recording]\nstart = true\ndir = \"{}\"\n\n{extra}\n",
         dir.join("rec").display()
     )
@@ -83,6 +89,20 @@ impl Daemon {
         duration_s: Option<f64>,
         env: &[(&str, String)],
     ) -> Self {
+        Self::start_with(dir, prefix, mode, extra, duration_s, env, |_| {})
+    }
+
+    /// Like [`start_in`](Self::start_in), with `customize` applied to the command last (a
+    /// working directory, a `pre_exec` hook).
+    pub fn start_with(
+        dir: tempfile::TempDir,
+        prefix: String,
+        mode: &str,
+        extra: &str,
+        duration_s: Option<f64>,
+        env: &[(&str, String)],
+        customize: impl FnOnce(&mut Command),
+    ) -> Self {
         let config = dir.path().join(format!("bilated-{}.toml", std::process::id()));
         std::fs::write(&config, config_text(&prefix, dir.path(), mode, extra)).unwrap();
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_bilated"));
@@ -93,6 +113,7 @@ impl Daemon {
         for (k, v) in env {
             cmd.env(k, v);
         }
+        customize(&mut cmd);
         let child =
             cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
         Self { child: Some(child), dir, prefix, config }
