@@ -21,7 +21,6 @@ use std::time::{Duration, Instant};
 use bilateral::CommandFrame;
 use common::{Daemon, LONG};
 use daemon::ipc::PolicyClient;
-use iceoryx2::prelude::SemanticString;
 
 /// Every file and directory under `root` (recursively), and `root` itself.
 fn walk(root: &Path, out: &mut Vec<PathBuf>) {
@@ -69,20 +68,10 @@ fn check(what: &str, paths: &[PathBuf]) -> String {
 #[test]
 fn every_resource_of_the_daemon_is_closed_to_other_users() {
     let dir = tempfile::tempdir().unwrap();
-    let work = dir.path().join("work");
-    let root = dir.path().join("iox2");
-    std::fs::create_dir_all(work.join("config")).unwrap();
-    let iox_prefix = format!("btperm{}_", std::process::id());
-    let iox_config = work.join("config/iceoryx2.toml");
-    std::fs::write(
-        &iox_config,
-        format!("[global]\nroot-path = \"{}/\"\nprefix = \"{iox_prefix}\"\n", root.display()),
-    )
-    .unwrap();
-    // This process joins the same domain (before it creates any node).
-    let path = iceoryx2::prelude::FilePath::new(iox_config.to_str().unwrap().as_bytes()).unwrap();
-    iceoryx2::prelude::Config::setup_global_config_from_file(&path).expect("iceoryx2 config");
-
+    let domain = common::IsolatedDomain::new(dir.path(), "perm");
+    domain.join();
+    let (root, iox_prefix, work) =
+        (domain.root.clone(), domain.prefix.clone(), domain.work.clone());
     let prefix = common::unique_prefix("perm");
     let mut d = Daemon::start_with(dir, prefix, "autonomous", "", None, &[], |cmd| {
         cmd.current_dir(&work);
@@ -143,8 +132,4 @@ fn every_resource_of_the_daemon_is_closed_to_other_users() {
     d.signal(libc::SIGTERM);
     let exit = d.wait_exit(LONG);
     assert!(exit.status.success(), "{}", exit.stderr);
-    // The domain's management segment outlives its processes by design; this one is ours.
-    for p in resources(&iox_prefix, &root).iter().filter(|p| p.starts_with("/dev/shm")) {
-        let _ = std::fs::remove_file(p);
-    }
 }

@@ -278,3 +278,73 @@ pub fn python_client(python: &Path, prefix: &str) -> Client {
 /// The 1 kHz channels.
 pub const KHZ_TOPICS: [&str; 5] =
     ["/master/joints", "/slave/joints", "/master/torques", "/slave/torques", "/slave/command"];
+
+/// An iceoryx2 domain of its own under `dir`: `dir/work/config/iceoryx2.toml` (iceoryx2's
+/// project-local config file, read from the working directory) with a unique file prefix and
+/// root directory `dir/iox2`. A daemon started with `dir/work` as its working directory
+/// lives in it; [`IsolatedDomain::join`] puts this process in it too (before any node).
+pub struct IsolatedDomain {
+    /// Working directory for processes of the domain.
+    pub work: PathBuf,
+    /// iceoryx2's root directory (nodes/, services/).
+    pub root: PathBuf,
+    /// iceoryx2's file prefix (shared memory is `/dev/shm/<prefix>…`).
+    pub prefix: String,
+    config: PathBuf,
+}
+
+impl IsolatedDomain {
+    pub fn new(dir: &Path, tag: &str) -> Self {
+        let work = dir.join("work");
+        let root = dir.join("iox2");
+        std::fs::create_dir_all(work.join("config")).unwrap();
+        let prefix = format!("bt{tag}{}_", std::process::id());
+        let config = work.join("config/iceoryx2.toml");
+        let text =
+            format!("[global]\nroot-path = \"{}/\"\nprefix = \"{prefix}\"\n", root.display());
+        std::fs::write(&config, text).unwrap();
+        Self { work, root, prefix, config }
+    }
+
+    /// Puts this process in the domain (call before any node exists). Its nodes never clean
+    /// up dead nodes, so whatever is cleaned in the domain was cleaned by the daemon.
+    pub fn join(&self) {
+        use iceoryx2::prelude::{Config, FilePath, SemanticString};
+        let mine = self.config.with_file_name("iceoryx2-test-process.toml");
+        let text = std::fs::read_to_string(&self.config).unwrap()
+            + "\n[global.node]\ncleanup-dead-nodes-on-creation = false\ncleanup-dead-nodes-on-destruction = false\n";
+        std::fs::write(&mine, text).unwrap();
+        let path = FilePath::new(mine.to_str().unwrap().as_bytes()).unwrap();
+        Config::setup_global_config_from_file(&path).expect("iceoryx2 config");
+    }
+
+    /// The shared-memory objects of the domain.
+    pub fn shm(&self) -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(&self.prefix))
+            .map(|e| e.path())
+            .collect();
+        v.sort();
+        v
+    }
+
+    /// The node directories of the domain.
+    pub fn nodes(&self) -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(self.root.join("nodes"))
+            .map(|d| d.flatten().map(|e| e.path()).filter(|p| p.is_dir()).collect())
+            .unwrap_or_default();
+        v.sort();
+        v
+    }
+}
+
+impl Drop for IsolatedDomain {
+    fn drop(&mut self) {
+        // The management segment outlives every process of a domain by design.
+        for p in self.shm() {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
