@@ -5,7 +5,7 @@ SHELL := /bin/bash
 export CARGO_TERM_COLOR ?= never
 CARGO ?= cargo
 
-.PHONY: test demo setup rust-toolchain build lint rust-test e2e-test bench clean
+.PHONY: test demo experiment setup rust-toolchain build lint rust-test e2e-test bench clean
 
 include mk/python.mk
 include mk/system.mk
@@ -44,21 +44,16 @@ bench: setup system-deps
 	bench/loop_jitter.sh 30 80
 	$(CARGO) bench -p daemon --bench roundtrip
 
-# Until `bilate experiment --quick` lands (issue 7), the demo runs the pipeline it will
-# automate, small: one recorded demonstration and its replay; 4ch demonstrations of the
-# four trained foods; an SM-4CH model; its closed-loop evaluation on the paper's 12
-# conditions (the Table III-shaped table is printed at the end).
-DEMO := out/demo
+# The main job, small: `bilate experiment --quick` (protocols/quick.toml) — demonstrations
+# under 4ch and position-symmetric control, the three methods and their remedies trained,
+# evaluated on the paper's 12 conditions and held-out ones, replay diagnostics, report and
+# figures in out/experiment-quick; the Table III-shaped table is printed at the end. A second
+# run reuses every complete stage. The full protocol: `make experiment` (≤ 60 min).
 demo: build py-bridge
-	rm -rf $(DEMO) && mkdir -p $(DEMO)
-	target/debug/bilated sim --scenario scenarios/salad1.toml --method teleop-4ch --seed 3 \
-	    --json --out $(DEMO)/salad1.mcap
-	target/debug/bilated sim --scenario scenarios/salad1.toml --method autonomous \
-	    --replay $(DEMO)/salad1.mcap --seed 3 --json --out $(DEMO)/replay.mcap
-	$(VENV)/bin/bilate collect --method 4ch --trials-per-food 5 --out $(DEMO)/demos-4ch
-	$(VENV)/bin/bilate train --method sm-4ch --target residual --data $(DEMO)/demos-4ch \
-	    --out $(DEMO)/model-sm-4ch --epochs 30 > $(DEMO)/train.json
-	$(VENV)/bin/bilate eval --model $(DEMO)/model-sm-4ch --trials 5 --out $(DEMO)/eval-sm-4ch
+	$(VENV)/bin/bilate experiment --quick --out out/experiment-quick
+
+experiment: build py-bridge
+	$(VENV)/bin/bilate experiment --out out/experiment-full
 
 clean:
 	$(CARGO) clean

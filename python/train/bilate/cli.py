@@ -67,6 +67,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         seed=args.seed,
         device=args.device,
         val_fraction=args.val_fraction,
+        input_noise=args.input_noise,
         threads=args.threads,
     )
     result = train(
@@ -131,6 +132,8 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         conditions=args.conditions,
         trials=args.trials,
         seed=args.seed,
+        backend=args.backend,
+        timing=args.timing,
     )
     results = evaluate(config, progress=not args.no_progress)
     sys.stdout.write(markdown_table(results))
@@ -150,6 +153,14 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--trials", type=int, default=5, metavar="N", help="trials per condition")
     ev.add_argument("--seed", type=int, default=1000, metavar="N")
     ev.add_argument("--out", required=True, type=Path, metavar="DIR")
+    ev.add_argument("--backend", default="torch", choices=["torch", "native"])
+    ev.add_argument(
+        "--timing",
+        default="zoh",
+        choices=["zoh", "interp", "interleaved"],
+        help="zoh: the paper's 20 ms hold (default); interp: interpolated; interleaved: a new "
+        "prediction every 1 ms from 20 phase-shifted LSTM states (beyond the paper)",
+    )
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     ev.set_defaults(func=_cmd_eval)
 
@@ -181,6 +192,43 @@ def _add_policy(sub: argparse._SubParsersAction) -> None:
     serve.add_argument("--prefix", default="bilate/")
     serve.add_argument("--max-frames", type=int, default=0, metavar="N")
     serve.set_defaults(func=_cmd_policy_serve)
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from bilate.experiment import ExperimentConfig, run_experiment
+    from bilate.report import table_markdown
+
+    if args.quick and args.protocol:
+        raise UsageError("--quick and --protocol exclude each other")
+    protocol = args.protocol or ("quick" if args.quick else "full")
+    out = args.out or Path("out") / f"experiment-{Path(protocol).stem}"
+    kwargs = {"jobs": args.jobs} if args.jobs else {}
+    results = run_experiment(
+        ExperimentConfig(protocol=protocol, out=out, **kwargs), progress=not args.no_progress
+    )
+    sys.stdout.write(table_markdown(results))
+    print(f"\nreport: {out / 'report.md'}")
+    return EXIT_OK
+
+
+def _add_experiment(sub: argparse._SubParsersAction) -> None:
+    ex = sub.add_parser(
+        "experiment",
+        help="the paper's comparative experiment end to end (Table III) with a report",
+        description="Collect 4ch and position-symmetric demonstrations, train SM-4CH, SS-4CH "
+        "and SM-w/o-Force (and the protocol's remedies), evaluate each on the paper's 12 "
+        "conditions and the held-out ones, run the replay diagnostics, and write "
+        "OUT/report.md, OUT/results.json and OUT/figures. Complete stages are reused: a "
+        "re-run after a crash resumes. Prints the Table III-shaped table at the end.",
+    )
+    ex.add_argument("--quick", action="store_true", help="the reduced protocol (quick.toml)")
+    ex.add_argument(
+        "--protocol", metavar="NAME|FILE", help="quick, full (default) or a protocol TOML file"
+    )
+    ex.add_argument("--out", type=Path, metavar="DIR", help="default out/experiment-PROTOCOL")
+    ex.add_argument("--jobs", type=int, default=0, metavar="N", help="worker processes")
+    ex.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ex.set_defaults(func=_cmd_experiment)
 
 
 def _add_train(sub: argparse._SubParsersAction) -> None:
@@ -240,6 +288,13 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
         help="fraction of whole trials for validation (default 0.2)",
     )
     train.add_argument(
+        "--input-noise",
+        type=float,
+        default=0.0,
+        metavar="STD",
+        help="Gaussian noise on the normalised inputs while training (default 0: the paper)",
+    )
+    train.add_argument(
         "--threads",
         type=int,
         default=1,
@@ -263,6 +318,8 @@ def _is_input_error(exc: Exception) -> bool:
         ("bilate.collect", "CollectError"),
         ("bilate.evaluate", "EvalError"),
         ("bilate.serve", "ServeError"),
+        ("bilate.protocol", "ProtocolError"),
+        ("bilate.experiment", "ExperimentError"),
     ):
         loaded = sys.modules.get(module)
         if loaded is not None and isinstance(exc, getattr(loaded, name)):
@@ -316,6 +373,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_eval(sub)
     _add_policy(sub)
     _add_train(sub)
+    _add_experiment(sub)
     return parser
 
 

@@ -9,9 +9,10 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from bilate.collect import default_scenarios
+from bilate.timing import TIMINGS, adapter
+
+BACKENDS: tuple[str, ...] = ("torch", "native")
 
 #: The paper's 12 conditions (Table III): (group, scenario file stem).
 PAPER_CONDITIONS: tuple[tuple[str, str], ...] = (
@@ -50,34 +51,42 @@ class EvalConfig:
     """First seed; condition i uses seeds `seed + 100 i + k` (disjoint from collection's)."""
     scenarios: Path = field(default_factory=default_scenarios)
     """Folder of the paper's scenario files."""
+    backend: str = "torch"
+    """"torch" (bilate.policy) or "native" (the Rust LSTM, bilate_sim.NativePolicy)."""
+    timing: str = "zoh"
+    """How commands reach the loop (`bilate.timing`): "zoh" (paper), "interp", "interleaved"."""
 
     def __post_init__(self) -> None:
         if self.trials < 1:
             raise EvalError(f"trials must be at least 1, got {self.trials}")
+        if self.backend not in BACKENDS:
+            raise EvalError(f"unknown backend '{self.backend}' (expected torch or native)")
+        if self.timing not in TIMINGS:
+            raise EvalError(f"unknown timing '{self.timing}' (expected {', '.join(TIMINGS)})")
 
     def condition_list(self) -> list[tuple[str, Path]]:
         """(group, scenario file) of every condition."""
         if self.conditions == "paper":
             items = [(g, self.scenarios / f"{s}.toml") for g, s in PAPER_CONDITIONS]
         else:
-            items = [("Conditions", Path(p)) for p in self.conditions.split(",") if p]
+            items = [(Path(p).stem, Path(p)) for p in self.conditions.split(",") if p]
         for _, path in items:
             if not path.is_file():
                 raise EvalError(f"condition file {path} not found")
         return items
 
 
-class _Adapter:
-    """A trained Policy as bilate_sim expects it: act(list) -> list."""
+def policy_factory(model: Path, backend: str):
+    """A function making a fresh policy of `model` (each with its own recurrent state)."""
+    if backend == "native":
+        import bilate_sim
 
-    def __init__(self, policy) -> None:
-        self.policy = policy
+        return lambda: bilate_sim.NativePolicy(str(model))
+    from bilate.export import load_model
+    from bilate.policy import Policy
 
-    def reset(self) -> None:
-        self.policy.reset()
-
-    def act(self, slave: list[float]) -> list[float]:
-        return [float(x) for x in self.policy.act(np.asarray(slave, dtype=np.float64))]
+    loaded = load_model(model)  # the weights are shared; each Policy carries its own state
+    return lambda: Policy(loaded)
 
 
 def evaluate(config: EvalConfig, progress: bool = True) -> dict:
@@ -86,13 +95,13 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
     import torch
     from tqdm import tqdm
 
-    from bilate.policy import Policy
+    from bilate.export import read_header
 
     torch.set_num_threads(1)  # one policy step at a time: threads only add latency
     conditions = config.condition_list()
-    policy = Policy.load(config.model)
-    method = policy.method
-    adapter = _Adapter(policy)
+    method = read_header(config.model).method
+    make = policy_factory(config.model, config.backend)
+    drive = adapter(config.timing, make)
     rows = []
     bar = tqdm(
         total=len(conditions) * config.trials,
@@ -104,7 +113,15 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
         verdicts = []
         for k in range(config.trials):
             seed = config.seed + 100 * i + k
-            r = bilate_sim.run_trial(str(path), "autonomous", seed=seed, policy=adapter, law=method)
+            r = bilate_sim.run_trial(
+                str(path),
+                "autonomous",
+                seed=seed,
+                policy=drive,
+                law=method,
+                period_s=drive.period_s,
+                latency_s=drive.latency_s,
+            )
             verdicts.append({"seed": seed, **r})
             bar.update(1)
         ok = sum(v["success"] for v in verdicts)
@@ -127,6 +144,8 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
         "conditions": config.conditions,
         "trials_per_condition": config.trials,
         "seed": config.seed,
+        "backend": config.backend,
+        "timing": config.timing,
         "rows": rows,
         "total": {
             "successes": total_ok,

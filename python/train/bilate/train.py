@@ -108,6 +108,10 @@ class TrainConfig:
     """LSTM units per layer (paper: 50)."""
     num_layers: int = 2
     """LSTM layers (paper: 2)."""
+    input_noise: float = 0.0
+    """Standard deviation of Gaussian noise added to the normalised inputs of every training
+    batch (0: none, the paper). A departure from the paper, one of the remedies for
+    closed-loop drift the experiment compares (DESIGN §5); seeded by `seed` and the epoch."""
     threads: int = 1
     """CPU threads torch uses during the run (restored after); 0 keeps torch's setting.
     One is fastest for this model: its per-step matrices are small, so more threads add
@@ -141,6 +145,10 @@ class TrainConfig:
             raise TrainConfigError(f"val_fraction must be a number, got {self.val_fraction!r}")
         if not 0 <= self.val_fraction < 1:
             raise TrainConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction!r}")
+        if isinstance(self.input_noise, bool) or not isinstance(self.input_noise, int | float):
+            raise TrainConfigError(f"input_noise must be a number, got {self.input_noise!r}")
+        if not math.isfinite(self.input_noise) or self.input_noise < 0:
+            raise TrainConfigError(f"input_noise must be >= 0 and finite, got {self.input_noise!r}")
         if not isinstance(self.all_phases, bool):
             raise TrainConfigError(f"all_phases must be a bool, got {self.all_phases!r}")
         try:
@@ -254,13 +262,15 @@ def train_epoch(
     lengths: torch.Tensor,
     order: torch.Tensor,
     per_step: int,
+    noise: tuple[float, torch.Generator] | None = None,
 ) -> torch.Tensor:
     """One pass over `order` (CPU indices into the sequences) in batches of `per_step`.
 
     `tensors` = (x [N, T, D], y [N, T, D], mask [N, T, 1] float) on the training device,
     `lengths` [N] on the CPU (each batch is cut to its longest real sequence). Returns
     (sum of loss x weight, sum of weight) over the batches, float64 [2] on the device, so the
-    mean loss over real steps is their ratio (and all-reduces across processes).
+    mean loss over real steps is their ratio (and all-reduces across processes). `noise` =
+    (standard deviation, CPU generator): Gaussian noise added to each batch's inputs.
     """
     x, y, m = tensors
     sums = torch.zeros(2, dtype=torch.float64, device=x.device)
@@ -269,6 +279,9 @@ def train_epoch(
         steps = int(lengths[idx_cpu].max())
         idx = idx_cpu.to(x.device, non_blocking=True)
         xb, yb, mb = x[idx, :steps], y[idx, :steps], m[idx, :steps]
+        if noise is not None and noise[0] > 0:
+            eps = torch.randn(xb.shape, generator=noise[1], dtype=xb.dtype)
+            xb = xb + noise[0] * eps.to(xb.device)
         pred, _ = net(xb)
         loss = masked_mse(pred, yb, mb)
         optimiser.zero_grad(set_to_none=True)
@@ -465,7 +478,11 @@ def _train(
         net.train()
         sampler.set_epoch(epoch)
         order = torch.tensor(list(sampler), dtype=torch.long)
-        sums = train_epoch(net, optimiser, (x, y, m), lengths_cpu, order, per_step)
+        noise = None
+        if config.input_noise > 0:
+            gen = torch.Generator().manual_seed(config.seed * 100_003 + 1000 * epoch + ctx.rank)
+            noise = (config.input_noise, gen)
+        sums = train_epoch(net, optimiser, (x, y, m), lengths_cpu, order, per_step, noise)
         if ctx.distributed:
             dist.all_reduce(sums)
         train_loss = float(sums[0] / sums[1].clamp_min(1.0))

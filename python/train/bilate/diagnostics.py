@@ -1,0 +1,175 @@
+"""Diagnostics that separate the control structure from the learned model (issue 7):
+
+1. `replay_same`: each demonstration's recorded master replayed as the slave's command, on
+   the same scenario and seed (same partner, same food), with the policy's timing (a frame
+   every 20 ms, applied 20 ms later and held) or, with `stride_ms=1`, every 1 ms frame of
+   the master applied 1 ms later (what teleoperation itself did). It validates the pipeline:
+   what the recorded commands achieve when nothing is learned.
+2. `replay_cross`: a demonstration's master replayed on each evaluation condition and seed
+   (another partner, possibly another food or geometry): what the control structure alone
+   tolerates when the command does not react at all.
+3. `open_loop_error`: the learned model teacher-forced on demonstrations (its input the
+   recorded slave), against the recorded master 20 ms later — accuracy without feedback.
+
+The learned policies themselves are judged by `bilate.evaluate`.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from bilate.dataset import read_trial
+from bilate.timing import STEPS_PER_PERIOD
+
+LAWS = {"4ch": "sm-4ch", "possym": "sm-wo-force"}
+"""Collection method → the autonomous law its recorded master is replayed under."""
+
+
+class MasterReplay:
+    """A 'policy' that ignores its input and returns the recorded master 20 ms ahead."""
+
+    def __init__(self, master: np.ndarray, dims: int, stride: int = STEPS_PER_PERIOD) -> None:
+        self.frames = master[::stride].copy()
+        if dims == 6:
+            self.frames[:, 6:] = 0.0
+        self.k = 0
+
+    def reset(self) -> None:
+        self.k = 0
+
+    def act(self, slave: Sequence[float]) -> list[float]:
+        self.k += 1
+        return [float(v) for v in self.frames[min(self.k, len(self.frames) - 1)]]
+
+
+def demo_seed(path: Path) -> tuple[str, int]:
+    """(food, seed) of a demonstration file named FOOD-SEED.mcap by `bilate collect`."""
+    food, seed = path.stem.rsplit("-", 1)
+    return food, int(seed)
+
+
+def _run(
+    bilate_sim, scenario: Path, seed: int, master: np.ndarray, law: str, stride_ms: int
+) -> dict:
+    dims = 6 if law == "sm-wo-force" else 9
+    return bilate_sim.run_trial(
+        str(scenario),
+        "autonomous",
+        seed=seed,
+        policy=MasterReplay(master, dims, stride_ms),
+        law=law,
+        period_s=stride_ms * 1e-3,
+        latency_s=stride_ms * 1e-3,
+    )
+
+
+def replay_same(
+    demos: Path, collection: str, scenarios: Path, stride_ms: int = STEPS_PER_PERIOD
+) -> dict:
+    """Diagnostic 1 over every demonstration of `demos`: successes per food."""
+    import bilate_sim
+
+    law = LAWS[collection]
+    per_food: dict[str, list[dict]] = {}
+    for path in sorted(Path(demos).glob("*.mcap")):
+        food, seed = demo_seed(path)
+        master = read_trial(path).master
+        r = _run(bilate_sim, scenarios / f"{food}.toml", seed, master, law, stride_ms)
+        per_food.setdefault(food, []).append({"demo": path.name, "seed": seed, **r})
+    rows = [_row(food, food, vs) for food, vs in per_food.items()]
+    return {
+        "collection": collection,
+        "law": law,
+        "stride_ms": stride_ms,
+        "rows": rows,
+        **_total(rows),
+    }
+
+
+def replay_cross(
+    demos: Path,
+    collection: str,
+    conditions: Sequence[tuple[str, Path]],
+    trials: int,
+    seed: int,
+) -> dict:
+    """Diagnostic 2 on the evaluation conditions: condition i, trial k (seed + 100 i + k,
+    as `bilate.evaluate`) replays demonstration (trials i + k) mod n of `demos`."""
+    import bilate_sim
+
+    law = LAWS[collection]
+    files = sorted(Path(demos).glob("*.mcap"))
+    masters: dict[int, np.ndarray] = {}
+    rows = []
+    for i, (group, scenario) in enumerate(conditions):
+        verdicts = []
+        for k in range(trials):
+            j = (trials * i + k) % len(files)
+            if j not in masters:
+                masters[j] = read_trial(files[j]).master
+            s = seed + 100 * i + k
+            r = _run(bilate_sim, scenario, s, masters[j], law, STEPS_PER_PERIOD)
+            verdicts.append({"demo": files[j].name, "seed": s, **r})
+        rows.append(_row(group, Path(scenario).stem, verdicts))
+    return {
+        "collection": collection,
+        "law": law,
+        "stride_ms": STEPS_PER_PERIOD,
+        "rows": rows,
+        **_total(rows),
+    }
+
+
+def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
+    """Diagnostic 3: RMS error of the teacher-forced prediction against the recorded master
+    20 ms later, per channel group (θ rad, θ̇ rad/s, τ N m), over up to `limit` demonstrations
+    (the model's validation trials first)."""
+    import json
+
+    from bilate.dataset import DatasetConfig, split_trials
+    from bilate.policy import Policy
+
+    policy = Policy.load(model)
+    config = json.loads((Path(model) / "train_config.json").read_text())["dataset"]
+    config["val_trials"] = tuple(config.get("val_trials") or ())
+    names = sorted(p.name for p in Path(demos).glob("*.mcap"))
+    val = split_trials(names, DatasetConfig(**config))
+    files = sorted(Path(demos).glob("*.mcap"), key=lambda p: (p.name not in val, p.name))
+    target_is_slave = policy.method == "ss-4ch"
+    errs = []
+    for path in files[:limit]:
+        trial = read_trial(path)
+        target = trial.slave if target_is_slave else trial.master
+        policy.reset()
+        n = (trial.n_samples - 1) // STEPS_PER_PERIOD
+        pred = np.array([policy.act(trial.slave[STEPS_PER_PERIOD * k]) for k in range(n)])
+        truth = target[STEPS_PER_PERIOD : STEPS_PER_PERIOD * (n + 1) : STEPS_PER_PERIOD]
+        errs.append((pred[:, : policy.dims] - truth[:, : policy.dims]) ** 2)
+    sq = np.concatenate(errs)
+    rms = np.sqrt(sq.mean(axis=0))
+    out = {"trials": len(errs), "theta_rad": rms[0:3].tolist(), "dtheta_rad_s": rms[3:6].tolist()}
+    if policy.dims == 9:
+        out["tau_n_m"] = rms[6:9].tolist()
+    return out
+
+
+def _row(group: str, condition: str, verdicts: list[dict]) -> dict:
+    ok = sum(v["success"] for v in verdicts)
+    return {
+        "group": group,
+        "condition": condition,
+        "successes": ok,
+        "trials": len(verdicts),
+        "reasons": dict(Counter(v["reason"] for v in verdicts if not v["success"])),
+        "verdicts": verdicts,
+    }
+
+
+def _total(rows: list[dict]) -> dict:
+    ok = sum(r["successes"] for r in rows)
+    n = sum(r["trials"] for r in rows)
+    return {"total": {"successes": ok, "trials": n, "rate": ok / n if n else 0.0}}

@@ -1,0 +1,174 @@
+"""The experiment's protocol (DESIGN §8): what is collected, how the models are trained and
+which conditions, trials and seeds judge them — read from a TOML file (`protocols/*.toml`)
+that is fixed before any training and never tuned on the evaluation results.
+
+Every table rejects unknown keys with an error naming the key and the file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import tomllib
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+REMEDIES: dict[str, tuple[str, bool]] = {
+    "residual": ("residual", False),
+    "noise": ("absolute", True),
+    "residual-noise": ("residual", True),
+}
+"""Remedy name → (training target, input noise on): departures from the paper (DESIGN §5)."""
+
+
+class ProtocolError(Exception):
+    """A protocol file that cannot be used (one line naming the file and key)."""
+
+
+def protocols_dir() -> Path:
+    """The repository's `protocols/` folder."""
+    return Path(__file__).resolve().parents[3] / "protocols"
+
+
+@dataclass(frozen=True)
+class CollectSpec:
+    """Demonstrations per collection method (4ch, possym)."""
+
+    trials_per_food: int
+    """Successful trials kept per trained food (paper: 20)."""
+    max_attempts_per_food: int
+    """Attempts per food before giving up on it."""
+    seed: int = 0
+    """First collection seed (food i uses seed + 1000 i + k)."""
+
+
+@dataclass(frozen=True)
+class TrainSpec:
+    """Training of every model."""
+
+    epochs: int
+    """Epochs over all phase-offset sequences (20 per trial): 50 = the paper's 1000 passes."""
+    seed: int = 0
+    """Weights, order and validation split."""
+    val_fraction: float = 0.2
+    """Whole trials held out for validation."""
+    remedies: tuple[str, ...] = ()
+    """Beyond-paper variants trained beside each paper model (keys of `REMEDIES`)."""
+    input_noise: float = 0.05
+    """Input-noise standard deviation of the noise remedies (normalised units)."""
+
+
+@dataclass(frozen=True)
+class EvalSpec:
+    """One set of evaluation conditions."""
+
+    conditions: tuple[str, ...] | str
+    """"paper" (Table III's 12) or scenario names (files `scenarios/NAME.toml`)."""
+    trials: int = 5
+    """Trials per condition."""
+    seed: int = 1000
+    """First seed (condition i uses seed + 100 i + k)."""
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """A whole experiment protocol."""
+
+    name: str
+    """Short name ("quick", "full", …)."""
+    description: str
+    """One line for the report."""
+    collect: CollectSpec
+    """Demonstrations."""
+    train: TrainSpec
+    """Training."""
+    eval: EvalSpec
+    """The paper's conditions."""
+    heldout: EvalSpec | None
+    """Conditions of our own beyond the paper (None: none)."""
+    source: str = ""
+    """The file it was read from."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form."""
+        return asdict(self)
+
+    def digest(self) -> str:
+        """A hash of everything that determines the results (not the source path)."""
+        d = self.to_dict()
+        d.pop("source")
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _table(cls: type, data: Any, where: str) -> Any:
+    if not isinstance(data, dict):
+        raise ProtocolError(f"{where}: expected a table")
+    names = {f.name for f in fields(cls)}
+    for key in data:
+        if key not in names:
+            raise ProtocolError(f"{where}: unknown key '{key}'")
+    values = dict(data)
+    for key in ("remedies", "conditions"):
+        if isinstance(values.get(key), list):
+            values[key] = tuple(values[key])
+    try:
+        return cls(**values)
+    except TypeError as exc:
+        raise ProtocolError(f"{where}: {exc}") from None
+
+
+def _check(p: Protocol, where: str) -> None:
+    def positive(name: str, value: Any) -> None:
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ProtocolError(f"{where}: {name} must be an integer >= 1, got {value!r}")
+
+    positive("collect.trials_per_food", p.collect.trials_per_food)
+    positive("collect.max_attempts_per_food", p.collect.max_attempts_per_food)
+    if p.collect.max_attempts_per_food < p.collect.trials_per_food:
+        raise ProtocolError(f"{where}: collect.max_attempts_per_food < trials_per_food")
+    positive("train.epochs", p.train.epochs)
+    for r in p.train.remedies:
+        if r not in REMEDIES:
+            raise ProtocolError(
+                f"{where}: unknown remedy '{r}' (expected one of {', '.join(REMEDIES)})"
+            )
+    for name, spec in (("eval", p.eval), ("heldout", p.heldout)):
+        if spec is None:
+            continue
+        positive(f"{name}.trials", spec.trials)
+        if spec.conditions != "paper" and (isinstance(spec.conditions, str) or not spec.conditions):
+            raise ProtocolError(f"{where}: {name}.conditions must be 'paper' or a list")
+
+
+def load_protocol(name_or_path: str | Path) -> Protocol:
+    """`quick`, `full` (files in `protocols/`) or the path of a protocol TOML file."""
+    path = Path(name_or_path)
+    if not path.suffix and not path.exists():
+        path = protocols_dir() / f"{name_or_path}.toml"
+    if not path.is_file():
+        raise ProtocolError(f"protocol file {path} not found")
+    where = str(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ProtocolError(f"{where}: not valid TOML: {exc}") from None
+    allowed = {"name", "description", "collect", "train", "eval", "heldout"}
+    for key in data:
+        if key not in allowed:
+            raise ProtocolError(f"{where}: unknown key '{key}'")
+    for key in ("name", "collect", "train", "eval"):
+        if key not in data:
+            raise ProtocolError(f"{where}: missing '{key}'")
+    heldout = data.get("heldout")
+    p = Protocol(
+        name=str(data["name"]),
+        description=str(data.get("description", "")),
+        collect=_table(CollectSpec, data["collect"], f"{where} [collect]"),
+        train=_table(TrainSpec, data["train"], f"{where} [train]"),
+        eval=_table(EvalSpec, data["eval"], f"{where} [eval]"),
+        heldout=None if heldout is None else _table(EvalSpec, heldout, f"{where} [heldout]"),
+        source=where,
+    )
+    _check(p, where)
+    return p

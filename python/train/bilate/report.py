@@ -1,0 +1,427 @@
+"""The experiment's report: OUT/results.json (what a program reads) and OUT/report.md (what a
+person reads), built from the stage outputs (`bilate.experiment`).
+
+Every number in the report comes from the stage outputs of this run; the sentences that
+compare with the paper are computed from them (`findings`), never written in advance.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from pathlib import Path
+
+from bilate.paper import METHOD_LABELS, METHOD_ORDER, TABLE_III, paper_total
+
+REPLAY_VALID = 0.9
+"""A same-partner replay rate at or above this validates the pipeline (issue 7: ≈ 100 %)."""
+
+
+def _load(path: Path) -> dict:
+    return json.loads(path.read_text())
+
+
+def _compact(rows: list[dict]) -> list[dict]:
+    """Rows without per-trial bulk: condition, k/n, reasons, [seed, verdict] pairs."""
+    return [
+        {
+            "group": r["group"],
+            "condition": r["condition"],
+            "successes": r["successes"],
+            "trials": r["trials"],
+            "reasons": r["reasons"],
+            "verdicts": [[v["seed"], "ok" if v["success"] else v["reason"]] for v in r["verdicts"]],
+            "failure_times_s": [round(v["time_s"], 3) for v in r["verdicts"] if not v["success"]],
+        }
+        for r in rows
+    ]
+
+
+def _table(results: dict) -> dict:
+    return {"rows": _compact(results["rows"]), "total": results["total"]}
+
+
+def _cell(row: dict) -> str:
+    return f"{100 * row['successes'] / row['trials']:.0f} ({row['successes']}/{row['trials']})"
+
+
+def _total_cell(total: dict) -> str:
+    return f"**{100 * total['rate']:.1f} ({total['successes']}/{total['trials']})**"
+
+
+def _reasons(rows: list[dict]) -> Counter:
+    c: Counter = Counter()
+    for r in rows:
+        c.update(r["reasons"])
+    return c
+
+
+def _reason_text(c: Counter) -> str:
+    return ", ".join(f"{k} {v}" for k, v in sorted(c.items(), key=lambda kv: -kv[1])) or "none"
+
+
+def collect_results(out: Path, protocol, record: dict, specs, summaries: dict) -> dict:
+    """results.json's content from the stage outputs."""
+    tables: dict[str, dict] = {}
+    for spec in specs:
+        for label in ("paper", "heldout", "paper-interp", "paper-interleaved"):
+            path = out / "eval" / f"{spec.name}-{label}" / "results.json"
+            if path.exists():
+                tables.setdefault(label, {})[spec.name] = _table(_load(path))
+    diag = {}
+    for path in sorted((out / "diagnostics").glob("replay-*.json")):
+        d = _load(path)
+        diag[path.stem] = {k: d[k] for k in ("collection", "law", "stride_ms", "total")} | {
+            "rows": _compact(d["rows"])
+        }
+    models = {}
+    for spec in specs:
+        ol = out / "diagnostics" / f"open-loop-{spec.name}.json"
+        models[spec.name] = {
+            "method": spec.method,
+            "remedy": spec.remedy,
+            "target": spec.target,
+            "input_noise": spec.input_noise,
+            "training": summaries.get(f"train-{spec.name}", {}),
+            "open_loop_rms": _load(ol) if ol.exists() else None,
+        }
+    return {
+        "protocol": record,
+        "demonstrations": {c: summaries.get(f"collect-{c}", {}) for c in ("4ch", "possym")},
+        "models": models,
+        "tables": tables,
+        "diagnostics": diag,
+        "paper_table_iii": TABLE_III,
+    }
+
+
+def findings(results: dict) -> dict:
+    """Computed comparisons with the paper's claims."""
+    paper = results["tables"].get("paper", {})
+    rate = {m: paper[m]["total"]["rate"] for m in METHOD_ORDER if m in paper}
+    f: dict = {"rates": rate}
+    if len(rate) == 3:
+        f["sm4ch_at_least_90"] = rate["sm-4ch"] >= 0.9
+        f["sm4ch_first"] = rate["sm-4ch"] > max(rate["ss-4ch"], rate["sm-wo-force"])
+        f["ss4ch_lowest"] = rate["ss-4ch"] < min(rate["sm-4ch"], rate["sm-wo-force"])
+        f["ordering_reproduced"] = f["sm4ch_first"] and f["ss4ch_lowest"]
+    same = results["diagnostics"].get("replay-same-4ch-20ms")
+    if same:
+        f["replay_same_4ch"] = same["total"]["rate"]
+        f["pipeline_validated"] = same["total"]["rate"] >= REPLAY_VALID
+    fast = results["diagnostics"].get("replay-same-4ch-1ms")
+    if fast:
+        f["replay_same_4ch_1ms"] = fast["total"]["rate"]
+    cross = results["diagnostics"].get("replay-cross-4ch")
+    if cross:
+        f["replay_cross_4ch"] = cross["total"]["rate"]
+    best = max(
+        ((n, t["total"]["rate"]) for n, t in paper.items()), key=lambda kv: kv[1], default=None
+    )
+    if best:
+        f["best_model"] = {"name": best[0], "rate": best[1]}
+    return f
+
+
+def _paper_table(results: dict) -> list[str]:
+    paper = results["tables"].get("paper", {})
+    methods = [m for m in METHOD_ORDER if m in paper]
+    head = (
+        "| Condition | Object | "
+        + " | ".join(f"{METHOD_LABELS[m]} | paper" for m in methods)
+        + " |"
+    )
+    lines = [head, "|---|---|" + "---|---|" * len(methods)]
+    if not methods:
+        return lines
+    n_rows = len(paper[methods[0]]["rows"])
+    for i in range(n_rows):
+        row0 = paper[methods[0]]["rows"][i]
+        cond = row0["condition"]
+        cells = []
+        for m in methods:
+            cells.append(_cell(paper[m]["rows"][i]))
+            p = TABLE_III.get(cond, {}).get(m)
+            cells.append("—" if p is None else f"{20 * p} ({p}/5)")
+        lines.append(f"| {row0['group']} | {cond} | " + " | ".join(cells) + " |")
+    tot = []
+    for m in methods:
+        tot.append(_total_cell(paper[m]["total"]))
+        tot.append(f"{100 * paper_total(m):.1f}")
+    lines.append("| **Total** | | " + " | ".join(tot) + " |")
+    return lines
+
+
+def table_markdown(results: dict) -> str:
+    """The Table III-shaped table alone (what `bilate experiment` prints at the end)."""
+    return "\n".join(_paper_table(results)) + "\n"
+
+
+def _models_table(tables: dict[str, dict], names: list[str]) -> list[str]:
+    names = [n for n in names if n in tables]
+    if not names:
+        return []
+    lines = ["| Condition | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for i, row0 in enumerate(tables[names[0]]["rows"]):
+        lines.append(
+            f"| {row0['condition']} | "
+            + " | ".join(_cell(tables[n]["rows"][i]) for n in names)
+            + " |"
+        )
+    lines.append(
+        "| **Total** | " + " | ".join(_total_cell(tables[n]["total"]) for n in names) + " |"
+    )
+    return lines
+
+
+def _pct(x: float | None) -> str:
+    return "—" if x is None else f"{100 * x:.1f} %"
+
+
+def render(results: dict, fig: dict) -> str:
+    """report.md."""
+    rec = results["protocol"]
+    proto = rec["protocol"]
+    tables = results["tables"]
+    lines = [
+        f"# bilate experiment — protocol `{proto['name']}`",
+        "",
+        f"{proto['description']}. The paper's Table III (Sasagawa et al. 2020) recomputed in "
+        "the simulated world: demonstrations under 4ch and position-symmetric bilateral control, "
+        "SM-4CH, SS-4CH and SM-w/o-Force trained on them, each evaluated in closed loop on the "
+        "paper's 12 conditions.",
+        "",
+        "## Protocol discipline",
+        "",
+        f"- The protocol file (`{Path(proto['source']).name}`, digest `{rec['digest']}`) fixes "
+        "the demonstrations, the training, the evaluation conditions and their seeds; "
+        "`protocol.json` records it before anything is trained, and a re-run into the same "
+        "folder with another protocol is refused.",
+        f"- The judge is the code of bilate_sim {rec['versions']['bilate_sim']} "
+        "(`crates/sim_touch/src/judge.rs`); scenario files are hashed in `protocol.json`.",
+        "- Models see only demonstration data (80 % of the trials to train, 20 % to validate the "
+        "loss); no evaluation result feeds back into training or model choice. Evaluation seeds "
+        f"(from {proto['eval']['seed']}) are disjoint from collection seeds "
+        f"(from {proto['collect']['seed']}).",
+        f"- Versions: {', '.join(f'{k} {v}' for k, v in rec['versions'].items())}.",
+        f"- Protocol: {proto['collect']['trials_per_food']} demonstrations per trained food and "
+        f"collection method; {proto['train']['epochs']} epochs over the 20 phase offsets "
+        f"(= {20 * proto['train']['epochs']} passes; paper 1000); batch 100, Adam, MSE, "
+        f"2x50 LSTM; {proto['eval']['trials']} trials per condition.",
+        "",
+        "## Table III — success rate [%], this simulation beside the paper",
+        "",
+        *_paper_table(results),
+        "",
+    ]
+    lines += _findings_text(results)
+    lines += ["", "## Failure reasons (paper conditions)", ""]
+    for m in METHOD_ORDER:
+        if m in tables.get("paper", {}):
+            rows = tables["paper"][m]["rows"]
+            times = sorted(t for r in rows for t in r["failure_times_s"])
+            med = f"; median time of failure {times[len(times) // 2]:.2f} s" if times else ""
+            lines.append(f"- {METHOD_LABELS[m]}: {_reason_text(_reasons(rows))}{med}")
+    lines += _diagnostics_text(results)
+    lines += _beyond_text(results)
+    lines += _demos_text(results)
+    lines += ["", "## Figures", ""]
+    for key, name in fig.get("files", {}).items():
+        lines.append(f"![{key}](figures/{name})")
+        lines.append("")
+    return "\n".join(lines) + "\n"
+
+
+def _findings_text(results: dict) -> list[str]:
+    f = results["findings"]
+    if "rates" not in f or len(f["rates"]) < 3:
+        return []
+    r = f["rates"]
+    out = ["### Does the simulation reproduce the paper?", ""]
+    out.append(
+        f"- SM-4CH {_pct(r['sm-4ch'])} (paper 98.3 %), SS-4CH {_pct(r['ss-4ch'])} (paper "
+        f"51.7 %), SM-w/o-Force {_pct(r['sm-wo-force'])} (paper 60.0 %)."
+    )
+    out.append(
+        "- The paper's ordering (SM-4CH first, SS-4CH lowest) is "
+        + ("reproduced." if f.get("ordering_reproduced") else "**not** reproduced.")
+        + (
+            " SM-4CH reaches the 90 % target."
+            if f.get("sm4ch_at_least_90")
+            else " SM-4CH misses the 90 % target."
+        )
+    )
+    if "replay_same_4ch" in f:
+        out.append(
+            f"- Replaying the recorded masters as commands (same partner, 20 ms hold and "
+            f"latency) succeeds {_pct(f['replay_same_4ch'])}; every 1 ms frame applied 1 ms "
+            f"later succeeds {_pct(f.get('replay_same_4ch_1ms'))}; a demonstration replayed "
+            f"on the evaluation conditions (other partners) {_pct(f.get('replay_cross_4ch'))}."
+        )
+        if not f.get("pipeline_validated"):
+            out.append(
+                "  The 20 ms replay is below the ≈ 100 % that would validate the pipeline: the "
+                "world is sensitive to a 10 ms shift of the command (the hold's mean delay), "
+                "through the partner's reaction to where the spoon is (see docs/experiment.md)."
+            )
+    pred = results.get("figures", {}).get("prediction", {})
+    for name, p in pred.items():
+        d = p.get("diverged_at_s")
+        out.append(
+            f"- {name} on the partner and seed of {p['demo']}: "
+            + ("success" if p["success"] else f"{p['reason']} at {p['time_s']:.2f} s")
+            + (
+                f"; the closed loop leaves the demonstration (> 0.05 rad) at {d:.2f} s"
+                if d is not None
+                else "; it stays within 0.05 rad of the demonstration"
+            )
+            + "."
+        )
+    models = results["models"]
+    for name in ("sm-4ch", "sm-4ch+residual"):
+        ol = (models.get(name) or {}).get("open_loop_rms")
+        if ol:
+            th = max(ol["theta_rad"])
+            out.append(
+                f"- {name} teacher-forced (input = recorded slave): RMS θ error ≤ {th:.4f} rad "
+                f"per 20 ms step — accurate open loop; what fails is the closed loop."
+                if th < 0.01
+                else f"- {name} teacher-forced: RMS θ error up to {th:.4f} rad per step."
+            )
+    return out
+
+
+def _diagnostics_text(results: dict) -> list[str]:
+    d = results["diagnostics"]
+    out = ["", "## Diagnostics: control structure vs learned model", ""]
+    cross = {k: v for k, v in d.items() if k.startswith("replay-cross")}
+    paper = results["tables"].get("paper", {})
+    if cross and paper:
+        names = [m for m in METHOD_ORDER if m in paper]
+        header = ["replayed 4ch demo", "replayed possym demo"]
+        keys = ["replay-cross-4ch", "replay-cross-possym"]
+        lines = [
+            "| Condition | "
+            + " | ".join(header)
+            + " | "
+            + " | ".join(METHOD_LABELS[m] for m in names)
+            + " |",
+            "|---|" + "---|" * (len(header) + len(names)),
+        ]
+        for i, row0 in enumerate(paper[names[0]]["rows"]):
+            cells = [_cell(d[k]["rows"][i]) if k in d else "—" for k in keys]
+            cells += [_cell(paper[m]["rows"][i]) for m in names]
+            lines.append(f"| {row0['condition']} | " + " | ".join(cells) + " |")
+        tot = [_total_cell(d[k]["total"]) if k in d else "—" for k in keys]
+        tot += [_total_cell(paper[m]["total"]) for m in names]
+        lines.append("| **Total** | " + " | ".join(tot) + " |")
+        out += [
+            "(2) a demonstration's recorded master replayed, unchanged, on each evaluation "
+            "condition and seed — what the control structure tolerates without any reaction — "
+            "beside (3) the learned policies:",
+            "",
+            *lines,
+            "",
+        ]
+    out.append("(1) every demonstration replayed on its own partner and seed:")
+    out.append("")
+    out.append("| Demonstrations | law | command every | success | failures |")
+    out.append("|---|---|---|---|---|")
+    for k, v in sorted(d.items()):
+        if k.startswith("replay-same"):
+            out.append(
+                f"| {v['collection']} | {v['law']} | {v['stride_ms']} ms | "
+                f"{_total_cell(v['total'])} | {_reason_text(_reasons(v['rows']))} |"
+            )
+    return out
+
+
+def _beyond_text(results: dict) -> list[str]:
+    t = results["tables"]
+    names = list(results["models"])
+    out = [
+        "",
+        "## Beyond the paper (departures, each labelled)",
+        "",
+        "Remedies for closed-loop drift, each trained like the paper's model with one change: "
+        "`+residual` predicts the normalised master-minus-slave residual (DESIGN §5); `+noise` "
+        "adds Gaussian noise to the normalised inputs while training; `+residual-noise` both. "
+        "Autoregressive training and DAgger-style relabelling are not implemented (see "
+        "docs/experiment.md).",
+        "",
+        *_models_table(t.get("paper", {}), names),
+    ]
+    timing = {}
+    for label, suffix in (
+        ("paper", "zoh"),
+        ("paper-interp", "interp"),
+        ("paper-interleaved", "1 ms interleaved"),
+    ):
+        for n, tab in t.get(label, {}).items():
+            if n.startswith("sm-4ch"):
+                timing[f"{n} · {suffix}"] = tab
+    if timing:
+        out += [
+            "",
+            "Command timing of the SM-4CH models: `zoh` = the paper's 20 ms hold; `interp` = the "
+            "20 ms outputs interpolated linearly; `1 ms interleaved` = the native LSTM with 20 "
+            "phase-shifted states, a new 20 ms-ahead prediction every 1 ms, applied 20 ms later, "
+            "no hold.",
+            "",
+            *_models_table(timing, sorted(timing)),
+        ]
+    if "heldout" in t:
+        out += [
+            "",
+            "Held-out conditions of our own (faster and slower partners, push-backs, a 50 % "
+            "heavier orange, plates 3 cm higher):",
+            "",
+            *_models_table(t["heldout"], names),
+        ]
+    return out
+
+
+def _demos_text(results: dict) -> list[str]:
+    out = ["", "## Demonstrations", ""]
+    for c, s in results["demonstrations"].items():
+        if not s:
+            continue
+        foods = "; ".join(
+            f"{f} {v['kept']} kept, {v['discarded']} discarded"
+            + (f" ({_reason_text(Counter(v['reasons']))})" if v["reasons"] else "")
+            for f, v in s["foods"].items()
+        )
+        out.append(
+            f"- {c}: {s['kept']} kept of {s['kept'] + s['discarded']} "
+            f"(success {_pct(s['success_rate'])}): {foods}."
+        )
+    return out
+
+
+def write_report(out: Path, protocol, record: dict, specs, summaries: dict) -> dict:
+    """Runs the figure trials, writes figures, results.json and report.md; returns results."""
+    from bilate.report_figures import draw_totals, make_figures
+
+    results = collect_results(out, protocol, record, specs, summaries)
+    models = {s.name: out / "models" / s.name for s in specs}
+    seed = protocol.heldout.seed if protocol.heldout else protocol.eval.seed
+    fig = make_figures(out, models, seed)
+    results["figures"] = {
+        "files": fig.get("files", {}),
+        "runs": fig.get("runs", {}),
+        "prediction": fig.get("prediction", {}),
+    }
+    results["findings"] = findings(results)
+    paper = results["tables"].get("paper", {})
+    measured = {n: t["total"]["rate"] for n, t in paper.items()}
+    if measured:
+        name = draw_totals(out, measured, {m: paper_total(m) for m in METHOD_ORDER})
+        results["figures"]["files"]["totals"] = name
+        fig.setdefault("files", {})["totals"] = name
+    tmp = out / "results.json.tmp"
+    tmp.write_text(json.dumps(results, indent=2) + "\n")
+    tmp.replace(out / "results.json")
+    tmp = out / "report.md.tmp"
+    tmp.write_text(render(results, fig))
+    tmp.replace(out / "report.md")
+    return results

@@ -1,0 +1,160 @@
+"""A miniature experiment end to end (issue 7): the outputs' structure, determinism (two fresh
+runs, different worker counts, give the same tables), resuming after a crash, and a protocol
+change refused."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from bilate.cli import main
+from bilate.experiment import ExperimentConfig, ExperimentError, run_experiment
+from bilate.protocol import ProtocolError, load_protocol
+
+MINI = """
+name = "mini"
+description = "A miniature protocol for tests"
+[collect]
+trials_per_food = 1
+max_attempts_per_food = 30
+[train]
+epochs = 1
+remedies = []
+[eval]
+conditions = ["salad1", "plate-high-pingpong"]
+trials = 1
+[heldout]
+conditions = ["pushback-salad1"]
+trials = 1
+seed = 5000
+"""
+
+DETERMINED = ("tables", "diagnostics", "demonstrations", "findings")
+
+
+def _stable(results: dict) -> dict:
+    out = {k: results[k] for k in DETERMINED}
+    out["losses"] = {n: m["training"] for n, m in results["models"].items()}
+    out["runs"] = results["figures"]["runs"]
+    out["prediction"] = results["figures"]["prediction"]
+    out["digest"] = results["protocol"]["digest"]
+    return out
+
+
+@pytest.fixture(scope="module")
+def mini(tmp_path_factory) -> dict:
+    root = tmp_path_factory.mktemp("experiment")
+    protocol = root / "mini.toml"
+    protocol.write_text(MINI)
+    first = run_experiment(
+        ExperimentConfig(protocol=str(protocol), out=root / "a", jobs=2), progress=False
+    )
+    return {"root": root, "protocol": protocol, "first": first}
+
+
+def test_outputs_have_the_papers_shape(mini) -> None:
+    out = mini["root"] / "a"
+    results = json.loads((out / "results.json").read_text())
+    paper = results["tables"]["paper"]
+    assert set(paper) == {"sm-4ch", "ss-4ch", "sm-wo-force"}
+    for table in paper.values():
+        assert [r["condition"] for r in table["rows"]] == ["salad1", "plate-high-pingpong"]
+        assert table["total"]["trials"] == 2
+        assert sum(r["successes"] for r in table["rows"]) == table["total"]["successes"]
+    assert set(results["tables"]["heldout"]["sm-4ch"]["rows"][0]) >= {"condition", "verdicts"}
+    assert {"paper-interp", "paper-interleaved"} <= set(results["tables"])
+    assert {
+        "replay-same-4ch-20ms",
+        "replay-same-4ch-1ms",
+        "replay-cross-4ch",
+        "replay-same-possym-20ms",
+        "replay-cross-possym",
+    } <= set(results["diagnostics"])
+    same = results["diagnostics"]["replay-same-4ch-20ms"]
+    assert same["total"]["trials"] == results["demonstrations"]["4ch"]["kept"] == 4
+    report = (out / "report.md").read_text()
+    assert (
+        "| Condition | Object | SM-w/o-Force | paper | SS-4CH | paper | SM-4CH | paper |" in report
+    )
+    assert "| plate-high-pingpong |" in report and "0 (0/5)" in report  # the paper's numbers
+    assert "Protocol discipline" in report and "Beyond the paper" in report
+    for name in results["figures"]["files"].values():
+        assert (out / "figures" / name).stat().st_size > 1000
+    assert {"joint1_speed", "pushback", "totals"} <= set(results["figures"]["files"])
+    protocol = json.loads((out / "protocol.json").read_text())
+    assert protocol["digest"] == load_protocol(mini["protocol"]).digest()
+    assert "salad1.toml" in protocol["scenarios"]
+
+
+def test_same_protocol_same_tables_whatever_the_worker_count(mini) -> None:
+    second = run_experiment(
+        ExperimentConfig(protocol=str(mini["protocol"]), out=mini["root"] / "b", jobs=1),
+        progress=False,
+    )
+    assert _stable(second) == _stable(mini["first"])
+
+
+def test_a_rerun_resumes_and_redoes_only_what_is_incomplete(mini, capsys) -> None:
+    out = mini["root"] / "a"
+    # A crash mid-evaluation: the stamp is gone and the output half-written.
+    (out / ".stages" / "eval-sm-4ch-paper.json").unlink()
+    (out / "eval" / "sm-4ch-paper" / "results.json").write_text("{")
+    again = run_experiment(
+        ExperimentConfig(protocol=str(mini["protocol"]), out=out, jobs=1), progress=True
+    )
+    assert "reusing" in capsys.readouterr().err
+    assert _stable(again) == _stable(mini["first"])
+    assert json.loads((out / "eval" / "sm-4ch-paper" / "results.json").read_text())
+
+
+def test_another_protocol_into_the_same_folder_is_refused(mini, tmp_path, capsys) -> None:
+    other = tmp_path / "other.toml"
+    other.write_text(MINI.replace("epochs = 1", "epochs = 2"))
+    with pytest.raises(ExperimentError, match="another protocol"):
+        run_experiment(ExperimentConfig(protocol=str(other), out=mini["root"] / "a"))
+    code = main(["experiment", "--protocol", str(other), "--out", str(mini["root"] / "a")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "another protocol" in err
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda s: s.replace("epochs = 1", "epochs = 1\nepoch = 3"), "unknown key 'epoch'"),
+        (lambda s: s.replace("remedies = []", 'remedies = ["magic"]'), "unknown remedy"),
+        (lambda s: s.replace('"salad1", "plate', '"nofood", "plate'), "nofood"),
+        (lambda s: s.replace("[eval]", "[evaluate]"), "unknown key 'evaluate'"),
+    ],
+)
+def test_bad_protocols_get_one_line_and_exit_2(tmp_path, capsys, edit, message) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(edit(MINI))
+    code = main(["experiment", "--protocol", str(path), "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.count("\n") == 1 and message in err
+
+
+def test_missing_protocol_file(tmp_path) -> None:
+    with pytest.raises(ProtocolError, match="not found"):
+        load_protocol(tmp_path / "none.toml")
+
+
+def test_shipped_protocols_load_and_quick_is_smaller() -> None:
+    full, quick = load_protocol("full"), load_protocol("quick")
+    assert full.eval.conditions == quick.eval.conditions == "paper"
+    assert full.collect.trials_per_food == 20 and full.train.epochs * 20 == 1000
+    assert quick.collect.trials_per_food < full.collect.trials_per_food
+    assert quick.train.epochs < full.train.epochs
+    assert full.digest() != quick.digest()
+
+
+def test_cli_help_lists_experiment(capsys) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["experiment", "--help"])
+    assert exc.value.code == 0
+    assert "--quick" in capsys.readouterr().out
+    shutil.rmtree(Path("out") / "never-created", ignore_errors=True)
