@@ -85,7 +85,9 @@ fn defect_is_real(frame: &CommandFrame, err: &CommandError, limits: &SafetyLimit
 #[test]
 fn the_validator_accepts_only_safe_commands_and_refuses_for_real_reasons() {
     let limits = SafetyLimits::default();
-    let mut runner = TestRunner::new(config(CASES));
+    let config = config(CASES);
+    let cases = config.cases;
+    let mut runner = TestRunner::new(config);
     let (accepted, refused) = (Cell::new(0u32), Cell::new(0u32));
     let result = runner.run(&frame(), |f| {
         match Command::from_frame(&f).validate(&limits) {
@@ -118,7 +120,8 @@ fn the_validator_accepts_only_safe_commands_and_refuses_for_real_reasons() {
     if let Err(e) = result {
         panic!("{e}");
     }
-    assert!(accepted > 100 && refused > 100, "both sides exercised: {accepted} / {refused}");
+    let enough = cases / 20;
+    assert!(accepted > enough && refused > enough, "both sides exercised: {accepted} / {refused}");
 }
 
 #[test]

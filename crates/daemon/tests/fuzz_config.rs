@@ -3,8 +3,9 @@
 //! negative, huge, NaN/Inf, empty and very long strings, arrays, tables, device paths such as
 //! `/dev/zero` for the scenario file — and (b) the shipped example configs damaged byte by
 //! byte. It never panics and never hangs; an error is one line; an accepted config is valid
-//! (its `validate` passes again, it round-trips through its TOML form unchanged, and the
-//! controller accepts its settings), so `check-config` OK means `run` gets past its set-up.
+//! (its `validate` passes again, it round-trips through its TOML form unchanged, the
+//! controller accepts its settings and a recorder starts with them), so `check-config` OK
+//! means `run` gets past its set-up.
 //!
 //! Fixed seed and case count (`BILATE_FUZZ_CASES` overrides the count), no persistence files.
 
@@ -225,6 +226,15 @@ fn check(text: String) -> Result<bool, TestCaseError> {
                 config.backend.sim.theta_s0(),
             );
             prop_assert!(controller.is_ok(), "controller refused an accepted config:\n{text}");
+            // The recorder starts with its settings (its queue and chunk buffer allocate).
+            let dir = tempfile::tempdir().unwrap();
+            let started = recorder::Recorder::start(
+                dir.path().join("r.mcap"),
+                config.recording.recorder.clone(),
+                daemon::supervisor::run_metadata(&config),
+            );
+            prop_assert!(started.is_ok(), "recorder refused an accepted config:\n{text}");
+            prop_assert!(started.unwrap().0.finish().is_ok());
             prop_assert!(config.policy_every_n() >= 1);
             Ok(true)
         }

@@ -42,10 +42,11 @@ const SAFE_STOP_AFTER_NS: u64 = 1000 * MS;
 const SAFE_STOP_MODE: u32 = 4;
 /// How far past a joint limit the slave may get [rad]. Commands are clamped into the joint
 /// range, but a legal velocity command (up to 20 rad/s) can carry the joint past it; the
-/// mechanical end stops (simulated as 20 N m/rad springs with 0.2 N m s damping) stop it
-/// after ≈ 0.13 rad in the worst case seen (the figure is printed). Without end stops (the
+/// mechanical end stops (simulated as 20 N m/rad springs with 0.2 N m s damping) stop it:
+/// 0.13 rad in the worst of the 64 CI scripts, 0.18 rad in the worst of 2000 (`make fuzz`;
+/// the figure is printed). An empirical bound, not a derived one. Without end stops (the
 /// ideal plant) nothing in software keeps the slave in range: see RELIABILITY.md.
-const END_STOP_GIVE_RAD: f64 = 0.2;
+const END_STOP_GIVE_RAD: f64 = 0.3;
 
 fn config() -> Config {
     let env = std::env::var("BILATE_FUZZ_CASES").ok().and_then(|v| v.parse().ok());

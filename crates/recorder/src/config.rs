@@ -56,12 +56,25 @@ impl Default for RecorderConfig {
     }
 }
 
+/// Largest `chunk_size_bytes`: a chunk is held in memory until it is full, and readers
+/// (ours refuses chunks above 256 MiB uncompressed) must hold it too.
+pub const MAX_CHUNK_SIZE_BYTES: u64 = 64 * 1024 * 1024;
+/// Largest `queue_capacity` [records]: the ring is allocated in full when recording starts
+/// (a record slot is a few hundred bytes).
+pub const MAX_QUEUE_CAPACITY: usize = 1 << 20;
+
 /// A [`RecorderConfig`] or [`RunMetadata`] value that cannot work.
 #[derive(Debug, Error, PartialEq)]
 pub enum ConfigError {
     /// `chunk_size_bytes` is 0.
     #[error("recorder.chunk_size_bytes must be > 0")]
     ZeroChunkSize,
+    /// `chunk_size_bytes` is above [`MAX_CHUNK_SIZE_BYTES`].
+    #[error("recorder.chunk_size_bytes must be at most {MAX_CHUNK_SIZE_BYTES}, got {0}")]
+    ChunkTooLarge(u64),
+    /// `queue_capacity` is above [`MAX_QUEUE_CAPACITY`].
+    #[error("recorder.queue_capacity must be at most {MAX_QUEUE_CAPACITY}, got {0}")]
+    QueueTooLarge(usize),
     /// `rotate_max_bytes` is 0.
     #[error("recorder.rotate_max_bytes must be > 0 when set")]
     ZeroRotateBytes,
@@ -85,6 +98,9 @@ impl RecorderConfig {
         if self.chunk_size_bytes == 0 {
             return Err(ConfigError::ZeroChunkSize);
         }
+        if self.chunk_size_bytes > MAX_CHUNK_SIZE_BYTES {
+            return Err(ConfigError::ChunkTooLarge(self.chunk_size_bytes));
+        }
         if self.rotate_max_bytes == Some(0) {
             return Err(ConfigError::ZeroRotateBytes);
         }
@@ -95,6 +111,9 @@ impl RecorderConfig {
         }
         if self.queue_capacity < 2 {
             return Err(ConfigError::QueueTooSmall(self.queue_capacity));
+        }
+        if self.queue_capacity > MAX_QUEUE_CAPACITY {
+            return Err(ConfigError::QueueTooLarge(self.queue_capacity));
         }
         if self.zstd_level > 22 {
             return Err(ConfigError::BadZstdLevel(self.zstd_level));

@@ -305,6 +305,7 @@ pub(crate) fn classify(path: &Path, err: ScanError, strict: bool) -> Result<Stri
             source => ReadError::Corrupt { path: path.to_path_buf(), offset, source },
         }),
         ScanError::Mcap { source, .. } => Ok(source.to_string()),
+        ScanError::Unchecked { what } => Ok(format!("{what} (no CRC protects it)")),
     }
 }
 

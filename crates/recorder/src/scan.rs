@@ -65,6 +65,12 @@ pub(crate) enum ScanError {
     Io(io::Error),
     /// The stream is malformed (or cut) at `offset`.
     Mcap { offset: u64, source: McapError },
+    /// Tolerant scans only: a record whose contents no CRC protects — a message
+    /// outside any chunk, or a chunk without a CRC. bilate writes neither, so it is damage
+    /// (a flipped opcode turns a message index into a "message"): the scan stops there
+    /// rather than hand out bytes it cannot check.
+    /// (The scan's `good_end` is where it starts.)
+    Unchecked { what: &'static str },
 }
 
 /// A scan in progress.
@@ -78,6 +84,7 @@ pub(crate) struct Scanner<R> {
     bytes_read: u64,
     saw_footer: bool,
     done: bool,
+    strict: bool,
 }
 
 impl<R: Read> Scanner<R> {
@@ -104,6 +111,7 @@ impl<R: Read> Scanner<R> {
             bytes_read: 0,
             saw_footer: false,
             done: false,
+            strict,
         }
     }
 
@@ -132,7 +140,7 @@ impl<R: Read> Scanner<R> {
         if self.done {
             return Ok(None);
         }
-        let Self { src, reader, channels, good_end, bytes_read, saw_footer, done } = self;
+        let Self { src, reader, channels, good_end, bytes_read, saw_footer, done, strict } = self;
         loop {
             let offset = (*good_end).max(mcap::MAGIC.len() as u64);
             let event = match reader.next_event() {
@@ -170,6 +178,12 @@ impl<R: Read> Scanner<R> {
                 }
                 LinearReadEvent::Record { opcode, data } => {
                     let record_end = offset + RECORD_PREFIX_BYTES + data.len() as u64;
+                    if !*strict {
+                        if let Some(what) = unchecked(opcode, data) {
+                            *done = true;
+                            return Err(ScanError::Unchecked { what });
+                        }
+                    }
                     let item = match record_item(opcode, data, channels) {
                         Ok(item) => item,
                         Err(source) => {
@@ -188,6 +202,22 @@ impl<R: Read> Scanner<R> {
             }
         }
     }
+}
+
+/// What makes a top-level record unchecked (see [`ScanError::Unchecked`]), if anything.
+fn unchecked(opcode: u8, data: &[u8]) -> Option<&'static str> {
+    if opcode == op::MESSAGE {
+        return Some("a message outside any chunk");
+    }
+    if opcode == op::CHUNK {
+        // Chunk body: message_start_time u64, message_end_time u64, uncompressed_size u64,
+        // uncompressed_crc u32, …; a CRC of 0 means "not computed".
+        let crc = data.get(24..28)?;
+        if crc == [0, 0, 0, 0] {
+            return Some("a chunk without a CRC");
+        }
+    }
+    None
 }
 
 /// Interprets one top-level record; `Ok(None)` for records that carry nothing to hand out.

@@ -166,14 +166,34 @@ fn read_everything(path: &Path, out: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// The small recording every case damages: 400 ms of samples in 8 KiB chunks.
+fn intact(dir: &Path) -> Vec<u8> {
+    let path = dir.join("intact.mcap");
+    let spec = TrialSpec { duration_ms: 400, ..TrialSpec::default() };
+    let small_chunks = RecorderConfig { chunk_size_bytes: 8 * 1024, ..Default::default() };
+    write_all(&path, small_chunks, &Trial::records(spec));
+    std::fs::read(&path).unwrap()
+}
+
+/// Found by this fuzzer (`make fuzz`, case 1309): one flipped bit turned a message-index
+/// record's opcode (0x07) into a message's (0x05). Such a top-level "message" has no CRC;
+/// `recover` used to copy it, writing a valid MCAP whose message did not decode. Unchecked
+/// records now end a tolerant scan.
+#[test]
+fn a_flipped_opcode_is_not_recovered_as_a_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = intact(dir.path());
+    apply(&mut bytes, &Damage::Flip { at: 0.520_240_811_574_851_8, bit: 1 });
+    let path = dir.path().join("flipped.mcap");
+    std::fs::write(&path, &bytes).unwrap();
+    read_everything(&path, &dir.path().join("flipped-recovered.mcap")).unwrap();
+}
+
 #[test]
 fn damaged_recordings_never_panic_or_hang_and_recovery_is_always_valid() {
     let dir = tempfile::tempdir().unwrap();
+    let original = intact(dir.path());
     let intact = dir.path().join("intact.mcap");
-    let spec = TrialSpec { duration_ms: 400, ..TrialSpec::default() };
-    let small_chunks = RecorderConfig { chunk_size_bytes: 8 * 1024, ..Default::default() };
-    write_all(&intact, small_chunks, &Trial::records(spec));
-    let original = std::fs::read(&intact).unwrap();
     let total = read_file(&intact).unwrap().total_messages();
     assert!(total > 1000, "a few hundred ms of samples: {total} messages");
 

@@ -349,7 +349,9 @@ impl Scenario {
         if self.partner.speed_jitter >= 0.9 {
             return Err(bad("partner.speed_jitter", "must be below 0.9"));
         }
-        if self.partner.delay_s > 1.0 || self.operator.visual_delay_s > 1.0 {
+        // (The delays size the humans' history buffers: 1 ms a slot.)
+        let o = &self.operator;
+        if self.partner.delay_s > 1.0 || o.visual_delay_s > 1.0 || o.haptic_delay_s > 1.0 {
             return Err(bad("delay_s", "human delays above 1 s are not modelled"));
         }
         if self.plant.substeps == 0 || self.plant.substeps > 100 {

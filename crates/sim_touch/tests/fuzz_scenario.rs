@@ -147,6 +147,10 @@ fn mutated(bases: Vec<toml::Table>) -> impl Strategy<Value = String> {
 }
 
 fn check(text: String) -> Result<bool, TestCaseError> {
+    if let Ok(trace) = std::env::var("BILATE_FUZZ_TRACE") {
+        // The input about to be tried, for a crash that no test harness can catch (abort).
+        std::fs::write(trace, &text).unwrap();
+    }
     let (tx, rx) = mpsc::channel();
     let input = text.clone();
     std::thread::spawn(move || {
