@@ -70,6 +70,7 @@ def test_a_frozen_then_killed_policy_host_means_hold_then_resume_without_torque_
     cfg = daemon_config(tmp_path, prefix, "[watchdog]\nsafe_stop_after_s = 20.0\n")
     daemon = start_daemon(cfg, DURATION_S)
     first = start_host(model, prefix)
+    second = None
     try:
         time.sleep(2.0)
         first.send_signal(signal.SIGSTOP)
@@ -86,8 +87,11 @@ def test_a_frozen_then_killed_policy_host_means_hold_then_resume_without_torque_
     try:
         summary = finish_daemon(daemon)
     finally:
-        second.send_signal(signal.SIGTERM)
-        second.wait(timeout=30)
+        if second is not None:
+            second.send_signal(signal.SIGTERM)
+            second.wait(timeout=30)
+        if daemon.poll() is None:
+            daemon.kill()
     status = summary["status"]
     msgs = read_topics(
         tmp_path,

@@ -77,6 +77,8 @@ def test_soak_autonomous_with_the_policy_host(tmp_path: Path):
     finally:
         host.send_signal(signal.SIGTERM)
         host.wait(timeout=30)
+        if daemon.poll() is None:  # only after an error above
+            daemon.kill()
     summary = finish_daemon(daemon)
     status = summary["status"]
     iterations = summary["iterations"]
