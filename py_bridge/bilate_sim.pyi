@@ -29,6 +29,7 @@ def run_trial(
     law: str = "sm-4ch",
     period_s: float = 0.02,
     latency_s: float = 0.02,
+    beta: float = 0.5,
 ) -> TrialResult: ...
 def run_batch(
     scenario: str,

@@ -17,7 +17,7 @@ use sim_touch::{
 };
 
 /// Drives accepted by `run_trial`.
-const DRIVES: &str = "teleop-4ch, teleop-possym, hold, autonomous";
+const DRIVES: &str = "teleop-4ch, teleop-possym, hold, autonomous, shared-4ch";
 
 fn parse_law(law: &str) -> PyResult<Method> {
     match law {
@@ -137,12 +137,13 @@ fn finish(sink: McapTrialSink, out: &std::path::Path) -> PyResult<()> {
 }
 
 /// Runs one 7 s lock-step trial of `scenario` (a TOML file) and returns the judge's verdict
-/// and trial figures as a dict. `drive`: teleop-4ch, teleop-possym, hold or autonomous
+/// and trial figures as a dict. `drive`: teleop-4ch, teleop-possym, hold, autonomous or
+/// shared-4ch (the operator under 4ch, the slave command mixed `beta` master, 1 − `beta` policy)
 /// (then `policy` is an object with `act(slave9) -> command9` and optionally `reset()`,
 /// called every `period_s` with its answer applied `latency_s` later). `out` records the
 /// trial to an MCAP file.
 #[pyfunction]
-#[pyo3(signature = (scenario, drive, seed=0, out=None, policy=None, law="sm-4ch", period_s=0.02, latency_s=0.02))]
+#[pyo3(signature = (scenario, drive, seed=0, out=None, policy=None, law="sm-4ch", period_s=0.02, latency_s=0.02, beta=0.5))]
 #[allow(clippy::too_many_arguments)]
 fn run_trial<'py>(
     py: Python<'py>,
@@ -154,8 +155,12 @@ fn run_trial<'py>(
     law: &str,
     period_s: f64,
     latency_s: f64,
+    beta: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let sc = load_scenario(scenario)?;
+    if !(0.0..=1.0).contains(&beta) {
+        return Err(PyValueError::new_err(format!("beta must be in [0, 1], got {beta}")));
+    }
     let method = parse_law(law)?;
     if !(period_s >= 1e-3 && period_s.is_finite()) {
         return Err(PyValueError::new_err(format!(
@@ -198,15 +203,22 @@ fn run_trial<'py>(
             // No Python runs during the trial: let other Python threads go on.
             py.detach(|| run(mode.map_or(Drive::Hold, Drive::Teleop), sink.as_mut()))?
         }
-        "autonomous" => {
+        "autonomous" | "shared-4ch" => {
             let Some(obj) = policy else {
-                return Err(PyValueError::new_err("policy is required with drive='autonomous'"));
+                return Err(PyValueError::new_err(format!(
+                    "policy is required with drive='{drive}'"
+                )));
             };
             if !obj.bind(py).hasattr("act")? {
                 return Err(PyValueError::new_err("policy must have an act(slave) method"));
             }
             let mut p = PyPolicy { obj, dims: method.dims(), error: None };
-            let s = run(Drive::Autonomous { method, policy: &mut p, timing }, sink.as_mut())?;
+            let d = if drive == "autonomous" {
+                Drive::Autonomous { method, policy: &mut p, timing }
+            } else {
+                Drive::Shared { policy: &mut p, timing, beta }
+            };
+            let s = run(d, sink.as_mut())?;
             if let Some(e) = p.error {
                 return Err(e);
             }

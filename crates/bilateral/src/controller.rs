@@ -202,6 +202,7 @@ pub struct BilateralController {
     master: DeviceCtl,
     slave: DeviceCtl,
     had_command: bool,
+    shared_beta: Option<f64>,
 }
 
 impl BilateralController {
@@ -219,7 +220,17 @@ impl BilateralController {
             config,
             mode,
             had_command: false,
+            shared_beta: None,
         })
+    }
+
+    /// Shared control under `Mode::Teleop4ch` (beyond the paper: data collection for
+    /// DAgger-style relabelling). With `Some(β)`, β ∈ [0, 1], a step given a command drives
+    /// the slave's 4ch law with the virtual master β·master + (1 − β)·command (the command
+    /// read as SM-4CH's); the master's law is unchanged, so the operator feels the slave
+    /// the policy partly moves. Without a command, or with `None`, plain 4ch.
+    pub fn set_shared(&mut self, beta: Option<f64>) {
+        self.shared_beta = beta.map(|b| if b.is_finite() { b.clamp(0.0, 1.0) } else { 1.0 });
     }
 
     /// The configuration.
@@ -271,7 +282,17 @@ impl BilateralController {
 
         let (ref_m, ref_s, applied) = match self.mode {
             Mode::Teleop4ch => {
-                let (lm, ls) = laws::four_channel(&j_m, &j_s, &gains, &est_m, &est_s);
+                let (lm, mut ls) = laws::four_channel(&j_m, &j_s, &gains, &est_m, &est_s);
+                if let (Some(b), Some(cmd)) = (self.shared_beta, input.command) {
+                    let (theta, dtheta, tau) = laws::command_targets(Method::Sm4ch, cmd);
+                    let virt = Estimates {
+                        theta: b * est_m.theta + (1.0 - b) * theta,
+                        dtheta: b * est_m.dtheta + (1.0 - b) * dtheta,
+                        tau_res: b * est_m.tau_res + (1.0 - b) * tau,
+                        ..est_m
+                    };
+                    ls = laws::four_channel(&j_m, &j_s, &gains, &virt, &est_s).1;
+                }
                 let applied = AppliedCommand {
                     source: CommandSource::Master,
                     theta: est_m.theta,

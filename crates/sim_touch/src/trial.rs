@@ -57,6 +57,19 @@ pub enum Drive<'a> {
         /// Its timing.
         timing: PolicyTiming,
     },
+    /// Shared control (beyond the paper; DAgger-style data collection): the simulated
+    /// operator on the master under 4ch, and the slave's command mixed from the master
+    /// (share `beta`) and a policy's SM-4CH command (share 1 − `beta`), the policy run with
+    /// `timing` as in autonomous trials. The recorded master is the operator's answer to
+    /// the states the policy leads into (`BilateralController::set_shared`).
+    Shared {
+        /// The policy.
+        policy: &'a mut dyn Policy,
+        /// Its timing.
+        timing: PolicyTiming,
+        /// The operator's share of the slave's command, in [0, 1].
+        beta: f64,
+    },
     /// Nobody: both devices hold their start pose.
     Hold,
 }
@@ -168,15 +181,20 @@ pub fn run_trial(
         Drive::Teleop(m @ (Mode::Teleop4ch | Mode::TeleopPossym)) => *m,
         Drive::Teleop(m) => return Err(TrialError::NotTeleop(*m)),
         Drive::Autonomous { method, .. } => Mode::Autonomous(*method),
+        Drive::Shared { .. } => Mode::Teleop4ch,
         Drive::Hold => Mode::Hold,
     };
-    let teleop = matches!(drive, Drive::Teleop(_));
+    let teleop = matches!(drive, Drive::Teleop(_) | Drive::Shared { .. });
     let mut scene = Scene::new(scenario, seed, teleop).map_err(|e| TrialError::Unreachable(e.0))?;
     let (theta_m, theta_s) = scene.world.measure();
     let mut ctl = BilateralController::new(*controller, mode, theta_m, theta_s)?;
     ctl.warm_start_gravity();
     let (mut policy, timing) = match drive {
         Drive::Autonomous { policy, timing, .. } => (Some(policy), timing),
+        Drive::Shared { policy, timing, beta } => {
+            ctl.set_shared(Some(beta));
+            (Some(policy), timing)
+        }
         _ => (None, PolicyTiming::default()),
     };
     if let Some(p) = policy.as_deref_mut() {

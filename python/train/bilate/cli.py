@@ -89,6 +89,8 @@ def _cmd_collect(args: argparse.Namespace) -> int:
         trials_per_food=args.trials_per_food,
         max_attempts_per_food=args.max_attempts_per_food,
         seed=args.seed,
+        model=args.model,
+        beta=args.beta,
         **({"foods": tuple(foods)} if foods else {}),
     )
     summary = collect(config, progress=not args.no_progress)
@@ -111,7 +113,17 @@ def _add_collect(sub: argparse._SubParsersAction) -> None:
         "seeds up to --max-attempts-per-food). Writes OUT/collect.json with what was "
         "discarded and why.",
     )
-    collect.add_argument("--method", required=True, choices=["4ch", "possym"])
+    collect.add_argument(
+        "--method",
+        required=True,
+        choices=["4ch", "possym", "shared"],
+        help="shared (beyond the paper, DAgger-style): 4ch with the slave's command mixed "
+        "from the operator's master (--beta) and the --model policy's",
+    )
+    collect.add_argument("--model", type=Path, metavar="MODEL_DIR", help="sm-4ch model (shared)")
+    collect.add_argument(
+        "--beta", type=float, default=0.5, help="operator's share of the command (shared)"
+    )
     collect.add_argument("--out", required=True, type=Path, metavar="DIR")
     collect.add_argument(
         "--foods", default="trained", help="'trained' (the paper's four) or a comma list"

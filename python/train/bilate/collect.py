@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 TRAINED_FOODS = ("salad1", "salad2", "pasta", "orange")
-DRIVES = {"4ch": "teleop-4ch", "possym": "teleop-possym"}
+DRIVES = {"4ch": "teleop-4ch", "possym": "teleop-possym", "shared": "shared-4ch"}
 
 
 class CollectError(Exception):
@@ -27,8 +27,9 @@ class CollectConfig:
     """What to collect."""
 
     method: str
-    """Bilateral control during collection: `4ch` (SM-4CH, SS-4CH) or `possym`
-    (SM-w/o-Force)."""
+    """Bilateral control during collection: `4ch` (SM-4CH, SS-4CH), `possym`
+    (SM-w/o-Force), or `shared` (beyond the paper, DAgger-style: 4ch with the slave's
+    command mixed from the operator's master, share `beta`, and the SM-4CH `model`'s)."""
     out: Path
     """Folder for the kept trials (created; must not already hold trials)."""
     foods: tuple[str, ...] = TRAINED_FOODS
@@ -41,10 +42,18 @@ class CollectConfig:
     """First seed; food i uses seeds `seed + 1000 i + k`."""
     scenarios: Path = field(default_factory=default_scenarios)
     """Folder of scenario files."""
+    model: Path | None = None
+    """The SM-4CH model folder whose policy shares the slave's command (method `shared`)."""
+    beta: float = 0.5
+    """The operator's share of the slave's command (method `shared`), in [0, 1]."""
 
     def __post_init__(self) -> None:
         if self.method not in DRIVES:
-            raise CollectError(f"method must be 4ch or possym, got '{self.method}'")
+            raise CollectError(f"method must be 4ch, possym or shared, got '{self.method}'")
+        if (self.method == "shared") != (self.model is not None):
+            raise CollectError("a model is needed with method shared, and only with it")
+        if not 0.0 <= self.beta <= 1.0:
+            raise CollectError(f"beta must be in [0, 1], got {self.beta}")
         if self.trials_per_food < 1:
             raise CollectError(f"trials-per-food must be at least 1, got {self.trials_per_food}")
         if self.max_attempts_per_food < self.trials_per_food:
@@ -66,6 +75,15 @@ def collect(config: CollectConfig, progress: bool = True) -> dict:
     shutil.rmtree(partial, ignore_errors=True)
     partial.mkdir(parents=True)
     drive = DRIVES[config.method]
+    policy = None
+    if config.model is not None:
+        from bilate.export import read_header
+        from bilate.policy import Policy
+        from bilate.timing import ZohAdapter
+
+        if read_header(config.model).method != "sm-4ch":
+            raise CollectError(f"{config.model}: shared control needs an sm-4ch model")
+        policy = ZohAdapter(Policy.load(config.model))
     summary: dict = {"config": {k: str(v) for k, v in asdict(config).items()}, "foods": {}}
     total = len(config.foods) * config.trials_per_food
     bar = tqdm(total=total, desc=f"collect {config.method}", unit="trial", disable=not progress)
@@ -77,7 +95,12 @@ def collect(config: CollectConfig, progress: bool = True) -> dict:
                 break
             seed = config.seed + 1000 * i + k
             file = partial / f"{food}-{seed:05d}.mcap"
-            result = bilate_sim.run_trial(scenario, drive, seed=seed, out=str(file))
+            if policy is None:
+                result = bilate_sim.run_trial(scenario, drive, seed=seed, out=str(file))
+            else:
+                result = bilate_sim.run_trial(
+                    scenario, drive, seed=seed, out=str(file), policy=policy, beta=config.beta
+                )
             if result["success"]:
                 file.rename(out / file.name)
                 kept.append(seed)

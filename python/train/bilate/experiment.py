@@ -39,6 +39,8 @@ from bilate.protocol import REMEDIES, EvalSpec, Protocol, load_protocol
 DATA_FOR: dict[str, str] = {"sm-4ch": "4ch", "ss-4ch": "4ch", "sm-wo-force": "possym"}
 """Method → the collection its demonstrations come from (paper §IV)."""
 METHODS: tuple[str, ...] = ("sm-4ch", "ss-4ch", "sm-wo-force")
+DAGGER_SEED_OFFSET = 100_000
+"""Shared-control (dagger) collection seeds: disjoint from the demonstrations' and evaluation's."""
 
 
 class ExperimentError(Exception):
@@ -70,16 +72,22 @@ class ModelSpec:
     """None for the paper-faithful model."""
     target: str
     input_noise: float
+    data: str = ""
+    """The demonstration set (folder demos-DATA): DATA_FOR[method] unless a remedy adds."""
 
 
 def model_specs(p: Protocol) -> list[ModelSpec]:
-    """The paper's three models, then each remedy of the protocol for each method."""
-    specs = [ModelSpec(m, m, None, "absolute", 0.0) for m in METHODS]
+    """The paper's three models, then each remedy of the protocol for each method (dagger:
+    SM-4CH only, on the 4ch demonstrations plus the shared-control trials)."""
+    specs = [ModelSpec(m, m, None, "absolute", 0.0, DATA_FOR[m]) for m in METHODS]
     for remedy in p.train.remedies:
         target, noisy = REMEDIES[remedy]
         for m in METHODS:
+            if remedy == "dagger" and m != "sm-4ch":
+                continue
             noise = p.train.input_noise if noisy else 0.0
-            specs.append(ModelSpec(f"{m}+{remedy}", m, remedy, target, noise))
+            data = "4ch+dagger" if remedy == "dagger" else DATA_FOR[m]
+            specs.append(ModelSpec(f"{m}+{remedy}", m, remedy, target, noise, data))
     return specs
 
 
@@ -163,8 +171,35 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
         )
     paper = conditions(p.eval, scenarios)
     heldout = conditions(p.heldout, scenarios) if p.heldout else []
+    if "dagger" in p.train.remedies:
+        jobs.append(
+            Job(
+                "collect-dagger",
+                "collect",
+                str(out / "demos-dagger"),
+                {
+                    "method": "shared",
+                    "model": str(out / "models" / "sm-4ch+residual"),
+                    "beta": p.train.dagger_beta,
+                    "trials_per_food": p.collect.trials_per_food,
+                    "max_attempts_per_food": p.collect.max_attempts_per_food,
+                    "seed": p.collect.seed + DAGGER_SEED_OFFSET,
+                    "scenarios": sc,
+                },
+                after=("train-sm-4ch+residual",),
+            )
+        )
+        jobs.append(
+            Job(
+                "collect-4ch+dagger",
+                "merge",
+                str(out / "demos-4ch+dagger"),
+                {"sources": [str(out / "demos-4ch"), str(out / "demos-dagger")]},
+                after=("collect-4ch", "collect-dagger"),
+            )
+        )
     for spec in model_specs(p):
-        data = f"collect-{DATA_FOR[spec.method]}"
+        data = f"collect-{spec.data}"
         model = str(out / "models" / spec.name)
         train_job = f"train-{spec.name}"
         jobs.append(
@@ -179,7 +214,7 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                     "epochs": p.train.epochs,
                     "seed": p.train.seed,
                     "val_fraction": p.train.val_fraction,
-                    "data": str(out / f"demos-{DATA_FOR[spec.method]}"),
+                    "data": str(out / f"demos-{spec.data}"),
                 },
                 after=(data,),
             )
@@ -200,7 +235,9 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                     str(out / "eval" / f"{spec.name}-{label}"),
                     {
                         "model": model,
-                        "conditions": ",".join(path for _, path in conds),
+                        "conditions": "paper"
+                        if es.conditions == "paper"
+                        else ",".join(path for _, path in conds),
                         "trials": es.trials,
                         "seed": es.seed,
                         "scenarios": sc,
@@ -215,7 +252,7 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                 f"open-loop-{spec.name}",
                 "open-loop",
                 str(out / "diagnostics" / f"open-loop-{spec.name}.json"),
-                {"model": model, "demos": str(out / f"demos-{DATA_FOR[spec.method]}")},
+                {"model": model, "demos": str(out / f"demos-{spec.data}")},
                 after=(train_job,),
             )
         )

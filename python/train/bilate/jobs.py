@@ -25,7 +25,7 @@ class Job:
     name: str
     """Unique within the experiment: names the stamp file."""
     kind: str
-    """"collect", "train", "eval", "replay-same", "replay-cross" or "open-loop"."""
+    """"collect", "merge", "train", "eval", "replay-same", "replay-cross" or "open-loop"."""
     out: str
     """The output path (a folder, or a JSON file for diagnostics)."""
     args: dict[str, Any] = field(default_factory=dict)
@@ -98,6 +98,8 @@ def run_job(job: Job) -> dict:
                 max_attempts_per_food=a["max_attempts_per_food"],
                 seed=a["seed"],
                 scenarios=Path(a["scenarios"]),
+                model=Path(a["model"]) if a.get("model") else None,
+                beta=a.get("beta", 0.5),
             ),
             progress=False,
         )
@@ -107,6 +109,16 @@ def run_job(job: Job) -> dict:
                 for f, v in s["foods"].items()
             }
         }
+    if job.kind == "merge":
+        # One folder of relative links to every trial of the sources (names are unique:
+        # FOOD-SEED, with disjoint seed ranges).
+        out.mkdir(parents=True)
+        n = 0
+        for src in a["sources"]:
+            for f in sorted(Path(src).glob("*.mcap")):
+                (out / f.name).symlink_to(os.path.relpath(f, out))
+                n += 1
+        return {"trials": n}
     if job.kind == "train":
         from bilate.train import TrainConfig, train
 

@@ -18,8 +18,12 @@ REMEDIES: dict[str, tuple[str, bool]] = {
     "residual": ("residual", False),
     "noise": ("absolute", True),
     "residual-noise": ("residual", True),
+    "dagger": ("residual", False),
 }
-"""Remedy name → (training target, input noise on): departures from the paper (DESIGN §5)."""
+"""Remedy name → (training target, input noise on): departures from the paper (DESIGN §5).
+"dagger" (SM-4CH only) retrains the residual model on the demonstrations plus shared-control
+trials in which that model drives the slave together with the operator (`TrainSpec.dagger_beta`).
+"""
 
 
 class ProtocolError(Exception):
@@ -57,6 +61,8 @@ class TrainSpec:
     """Beyond-paper variants trained beside each paper model (keys of `REMEDIES`)."""
     input_noise: float = 0.05
     """Input-noise standard deviation of the noise remedies (normalised units)."""
+    dagger_beta: float = 0.5
+    """The operator's share of the slave's command in the dagger remedy's collection."""
 
 
 @dataclass(frozen=True)
@@ -133,6 +139,10 @@ def _check(p: Protocol, where: str) -> None:
             raise ProtocolError(
                 f"{where}: unknown remedy '{r}' (expected one of {', '.join(REMEDIES)})"
             )
+    if "dagger" in p.train.remedies and "residual" not in p.train.remedies:
+        raise ProtocolError(f"{where}: the dagger remedy builds on the residual one; list both")
+    if not 0.0 <= p.train.dagger_beta <= 1.0:
+        raise ProtocolError(f"{where}: train.dagger_beta must be in [0, 1]")
     for name, spec in (("eval", p.eval), ("heldout", p.heldout)):
         if spec is None:
             continue

@@ -87,7 +87,9 @@ def collect_results(out: Path, protocol, record: dict, specs, summaries: dict) -
         }
     return {
         "protocol": record,
-        "demonstrations": {c: summaries.get(f"collect-{c}", {}) for c in ("4ch", "possym")},
+        "demonstrations": {
+            c: summaries.get(f"collect-{c}", {}) for c in ("4ch", "possym", "dagger")
+        },
         "models": models,
         "tables": tables,
         "diagnostics": diag,
@@ -345,9 +347,11 @@ def _beyond_text(results: dict) -> list[str]:
         "",
         "Remedies for closed-loop drift, each trained like the paper's model with one change: "
         "`+residual` predicts the normalised master-minus-slave residual (DESIGN §5); `+noise` "
-        "adds Gaussian noise to the normalised inputs while training; `+residual-noise` both. "
-        "Autoregressive training and DAgger-style relabelling are not implemented (see "
-        "docs/experiment.md).",
+        "adds Gaussian noise to the normalised inputs while training; `+residual-noise` both; "
+        "`+dagger` (SM-4CH) retrains the residual model on the demonstrations plus "
+        "shared-control trials in which the residual model moves the slave together with the "
+        "simulated operator, whose master answers the states the policy leads into (one "
+        "round of DAgger-style relabelling). Autoregressive training is not implemented.",
         "",
         *_models_table(t.get("paper", {}), names),
     ]
@@ -391,8 +395,9 @@ def _demos_text(results: dict) -> list[str]:
             + (f" ({_reason_text(Counter(v['reasons']))})" if v["reasons"] else "")
             for f, v in s["foods"].items()
         )
+        label = {"dagger": "shared control (dagger)"}.get(c, c)
         out.append(
-            f"- {c}: {s['kept']} kept of {s['kept'] + s['discarded']} "
+            f"- {label}: {s['kept']} kept of {s['kept'] + s['discarded']} "
             f"(success {_pct(s['success_rate'])}): {foods}."
         )
     return out

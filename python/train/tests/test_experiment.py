@@ -22,7 +22,7 @@ trials_per_food = 1
 max_attempts_per_food = 30
 [train]
 epochs = 1
-remedies = []
+remedies = ["residual", "dagger"]
 [eval]
 conditions = ["salad1", "plate-high-pingpong"]
 trials = 1
@@ -59,7 +59,19 @@ def test_outputs_have_the_papers_shape(mini) -> None:
     out = mini["root"] / "a"
     results = json.loads((out / "results.json").read_text())
     paper = results["tables"]["paper"]
-    assert set(paper) == {"sm-4ch", "ss-4ch", "sm-wo-force"}
+    assert set(paper) == {
+        "sm-4ch",
+        "ss-4ch",
+        "sm-wo-force",
+        "sm-4ch+residual",
+        "ss-4ch+residual",
+        "sm-wo-force+residual",
+        "sm-4ch+dagger",
+    }
+    dagger = results["demonstrations"]["dagger"]
+    merged = sorted(p.name for p in (out / "demos-4ch+dagger").glob("*.mcap"))
+    assert len(merged) == results["demonstrations"]["4ch"]["kept"] + dagger["kept"]
+    assert results["models"]["sm-4ch+dagger"]["target"] == "residual"
     for table in paper.values():
         assert [r["condition"] for r in table["rows"]] == ["salad1", "plate-high-pingpong"]
         assert table["total"]["trials"] == 2
@@ -124,7 +136,8 @@ def test_another_protocol_into_the_same_folder_is_refused(mini, tmp_path, capsys
     ("edit", "message"),
     [
         (lambda s: s.replace("epochs = 1", "epochs = 1\nepoch = 3"), "unknown key 'epoch'"),
-        (lambda s: s.replace("remedies = []", 'remedies = ["magic"]'), "unknown remedy"),
+        (lambda s: s.replace('"residual", "dagger"', '"magic"'), "unknown remedy"),
+        (lambda s: s.replace('"residual", "dagger"', '"dagger"'), "builds on the residual"),
         (lambda s: s.replace('"salad1", "plate', '"nofood", "plate'), "nofood"),
         (lambda s: s.replace("[eval]", "[evaluate]"), "unknown key 'evaluate'"),
     ],
