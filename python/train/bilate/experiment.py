@@ -74,20 +74,30 @@ class ModelSpec:
     input_noise: float
     data: str = ""
     """The demonstration set (folder demos-DATA): DATA_FOR[method] unless a remedy adds."""
+    epochs: int | None = None
+    """Epochs when not the protocol's (dagger rounds: fewer, over more data)."""
 
 
 def model_specs(p: Protocol) -> list[ModelSpec]:
-    """The paper's three models, then each remedy of the protocol for each method (dagger:
-    SM-4CH only, on the 4ch demonstrations plus the shared-control trials)."""
+    """The paper's three models, then each remedy of the protocol for each method. The
+    dagger remedy (SM-4CH only) gives one model per round r = 1..dagger_rounds, trained on
+    the 4ch demonstrations plus the shared-control trials of rounds 1..r, for the same
+    number of optimiser steps as the others (epochs / (r + 1), the data being r + 1 times
+    as large)."""
     specs = [ModelSpec(m, m, None, "absolute", 0.0, DATA_FOR[m]) for m in METHODS]
     for remedy in p.train.remedies:
         target, noisy = REMEDIES[remedy]
+        if remedy == "dagger":
+            for r in range(1, p.train.dagger_rounds + 1):
+                epochs = max(1, round(p.train.epochs / (r + 1)))
+                name = f"sm-4ch+dagger{r}"
+                specs.append(
+                    ModelSpec(name, "sm-4ch", remedy, target, 0.0, f"4ch+dagger{r}", epochs)
+                )
+            continue
         for m in METHODS:
-            if remedy == "dagger" and m != "sm-4ch":
-                continue
             noise = p.train.input_noise if noisy else 0.0
-            data = "4ch+dagger" if remedy == "dagger" else DATA_FOR[m]
-            specs.append(ModelSpec(f"{m}+{remedy}", m, remedy, target, noise, data))
+            specs.append(ModelSpec(f"{m}+{remedy}", m, remedy, target, noise, DATA_FOR[m]))
     return specs
 
 
@@ -172,32 +182,39 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
     paper = conditions(p.eval, scenarios)
     heldout = conditions(p.heldout, scenarios) if p.heldout else []
     if "dagger" in p.train.remedies:
-        jobs.append(
-            Job(
-                "collect-dagger",
-                "collect",
-                str(out / "demos-dagger"),
-                {
-                    "method": "shared",
-                    "model": str(out / "models" / "sm-4ch+residual"),
-                    "beta": p.train.dagger_beta,
-                    "trials_per_food": p.collect.trials_per_food,
-                    "max_attempts_per_food": p.collect.max_attempts_per_food,
-                    "seed": p.collect.seed + DAGGER_SEED_OFFSET,
-                    "scenarios": sc,
-                },
-                after=("train-sm-4ch+residual",),
+        previous = "sm-4ch+residual"
+        sources = [str(out / "demos-4ch")]
+        for r in range(1, p.train.dagger_rounds + 1):
+            jobs.append(
+                Job(
+                    f"collect-dagger{r}",
+                    "collect",
+                    str(out / f"demos-dagger{r}"),
+                    {
+                        "method": "shared",
+                        "model": str(out / "models" / previous),
+                        "beta": p.train.dagger_beta,
+                        "trials_per_food": p.collect.trials_per_food,
+                        "max_attempts_per_food": p.collect.max_attempts_per_food,
+                        "seed": p.collect.seed + DAGGER_SEED_OFFSET * r,
+                        "scenarios": sc,
+                    },
+                    after=(f"train-{previous}",),
+                    priority=0,
+                )
             )
-        )
-        jobs.append(
-            Job(
-                "collect-4ch+dagger",
-                "merge",
-                str(out / "demos-4ch+dagger"),
-                {"sources": [str(out / "demos-4ch"), str(out / "demos-dagger")]},
-                after=("collect-4ch", "collect-dagger"),
+            sources.append(str(out / f"demos-dagger{r}"))
+            jobs.append(
+                Job(
+                    f"collect-4ch+dagger{r}",
+                    "merge",
+                    str(out / f"demos-4ch+dagger{r}"),
+                    {"sources": list(sources)},
+                    after=("collect-4ch", *(f"collect-dagger{i}" for i in range(1, r + 1))),
+                    priority=0,
+                )
             )
-        )
+            previous = f"sm-4ch+dagger{r}"
     for spec in model_specs(p):
         data = f"collect-{spec.data}"
         model = str(out / "models" / spec.name)
@@ -211,12 +228,14 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                     "method": spec.method,
                     "target": spec.target,
                     "input_noise": spec.input_noise,
-                    "epochs": p.train.epochs,
+                    "epochs": spec.epochs or p.train.epochs,
                     "seed": p.train.seed,
                     "val_fraction": p.train.val_fraction,
                     "data": str(out / f"demos-{spec.data}"),
                 },
                 after=(data,),
+                # The dagger chain (residual model, then each round) is the longest path.
+                priority=0 if spec.name == "sm-4ch+residual" or spec.remedy == "dagger" else 1,
             )
         )
         evals = [("paper", p.eval, paper, "torch", "zoh")]
@@ -325,6 +344,7 @@ def run_jobs(root: Path, jobs: list[Job], workers: int, progress: bool) -> dict[
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         while todo or running:
             ready = [j for j in todo if all(a in summaries for a in j.after)]
+            ready.sort(key=lambda j: j.priority)  # stable: plan order within a priority
             for job in ready[: max(0, workers - len(running))]:
                 todo.remove(job)
                 clear(job)

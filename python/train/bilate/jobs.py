@@ -32,6 +32,8 @@ class Job:
     """JSON-able arguments of `kind`."""
     after: tuple[str, ...] = ()
     """Names of the jobs whose outputs this one reads."""
+    priority: int = 1
+    """Among ready jobs, lower first (0: the critical path, e.g. the dagger chain)."""
 
     def key(self) -> str:
         """A digest of everything that determines the output."""

@@ -22,7 +22,8 @@ REMEDIES: dict[str, tuple[str, bool]] = {
 }
 """Remedy name → (training target, input noise on): departures from the paper (DESIGN §5).
 "dagger" (SM-4CH only) retrains the residual model on the demonstrations plus shared-control
-trials in which that model drives the slave together with the operator (`TrainSpec.dagger_beta`).
+trials in which the previous round's model drives the slave together with the operator
+(`TrainSpec.dagger_beta`, `TrainSpec.dagger_rounds`).
 """
 
 
@@ -63,6 +64,9 @@ class TrainSpec:
     """Input-noise standard deviation of the noise remedies (normalised units)."""
     dagger_beta: float = 0.5
     """The operator's share of the slave's command in the dagger remedy's collection."""
+    dagger_rounds: int = 2
+    """Rounds of the dagger remedy: round r collects with round r - 1's model (round 0 is the
+    residual remedy's), then trains on everything collected so far."""
 
 
 @dataclass(frozen=True)
@@ -141,6 +145,7 @@ def _check(p: Protocol, where: str) -> None:
             )
     if "dagger" in p.train.remedies and "residual" not in p.train.remedies:
         raise ProtocolError(f"{where}: the dagger remedy builds on the residual one; list both")
+    positive("train.dagger_rounds", p.train.dagger_rounds)
     if not 0.0 <= p.train.dagger_beta <= 1.0:
         raise ProtocolError(f"{where}: train.dagger_beta must be in [0, 1]")
     for name, spec in (("eval", p.eval), ("heldout", p.heldout)):

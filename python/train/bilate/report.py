@@ -88,7 +88,9 @@ def collect_results(out: Path, protocol, record: dict, specs, summaries: dict) -
     return {
         "protocol": record,
         "demonstrations": {
-            c: summaries.get(f"collect-{c}", {}) for c in ("4ch", "possym", "dagger")
+            k.removeprefix("collect-"): v
+            for k, v in summaries.items()
+            if k.startswith("collect-") and "+" not in k
         },
         "models": models,
         "tables": tables,
@@ -348,10 +350,11 @@ def _beyond_text(results: dict) -> list[str]:
         "Remedies for closed-loop drift, each trained like the paper's model with one change: "
         "`+residual` predicts the normalised master-minus-slave residual (DESIGN §5); `+noise` "
         "adds Gaussian noise to the normalised inputs while training; `+residual-noise` both; "
-        "`+dagger` (SM-4CH) retrains the residual model on the demonstrations plus "
-        "shared-control trials in which the residual model moves the slave together with the "
-        "simulated operator, whose master answers the states the policy leads into (one "
-        "round of DAgger-style relabelling). Autoregressive training is not implemented.",
+        "`+daggerR` (SM-4CH) is round R of DAgger-style relabelling: the residual model "
+        "retrained on the demonstrations plus shared-control trials in which the previous "
+        "round's model moves the slave together with the simulated operator, whose master "
+        "answers the states the policy leads into. Autoregressive training is not "
+        "implemented.",
         "",
         *_models_table(t.get("paper", {}), names),
     ]
@@ -395,7 +398,7 @@ def _demos_text(results: dict) -> list[str]:
             + (f" ({_reason_text(Counter(v['reasons']))})" if v["reasons"] else "")
             for f, v in s["foods"].items()
         )
-        label = {"dagger": "shared control (dagger)"}.get(c, c)
+        label = f"shared control, {c}" if c.startswith("dagger") else c
         out.append(
             f"- {label}: {s['kept']} kept of {s['kept'] + s['discarded']} "
             f"(success {_pct(s['success_rate'])}): {foods}."

@@ -23,6 +23,7 @@ max_attempts_per_food = 30
 [train]
 epochs = 1
 remedies = ["residual", "dagger"]
+dagger_rounds = 1
 [eval]
 conditions = ["salad1", "plate-high-pingpong"]
 trials = 1
@@ -66,12 +67,12 @@ def test_outputs_have_the_papers_shape(mini) -> None:
         "sm-4ch+residual",
         "ss-4ch+residual",
         "sm-wo-force+residual",
-        "sm-4ch+dagger",
+        "sm-4ch+dagger1",
     }
-    dagger = results["demonstrations"]["dagger"]
-    merged = sorted(p.name for p in (out / "demos-4ch+dagger").glob("*.mcap"))
+    dagger = results["demonstrations"]["dagger1"]
+    merged = sorted(p.name for p in (out / "demos-4ch+dagger1").glob("*.mcap"))
     assert len(merged) == results["demonstrations"]["4ch"]["kept"] + dagger["kept"]
-    assert results["models"]["sm-4ch+dagger"]["target"] == "residual"
+    assert results["models"]["sm-4ch+dagger1"]["target"] == "residual"
     for table in paper.values():
         assert [r["condition"] for r in table["rows"]] == ["salad1", "plate-high-pingpong"]
         assert table["total"]["trials"] == 2
