@@ -141,6 +141,8 @@ def protocol_record(p: Protocol, scenarios: Path) -> dict:
 
 
 def _check_protocol(out: Path, record: dict) -> None:
+    if out.exists() and not out.is_dir():
+        raise ExperimentError(f"--out {out} exists and is not a folder")
     path = out / "protocol.json"
     if path.exists():
         try:

@@ -172,3 +172,11 @@ def test_cli_help_lists_experiment(capsys) -> None:
     assert exc.value.code == 0
     assert "--quick" in capsys.readouterr().out
     shutil.rmtree(Path("out") / "never-created", ignore_errors=True)
+
+
+def test_an_out_that_is_a_file_is_refused(tmp_path, capsys) -> None:
+    out = tmp_path / "file"
+    out.write_text("x")
+    code = main(["experiment", "--quick", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and "not a folder" in err and err.count("\n") == 1
