@@ -219,6 +219,7 @@ def render(results: dict, fig: dict) -> str:
         "",
     ]
     lines += _findings_text(results)
+    lines += _why_text(results)
     lines += ["", "## Failure reasons (paper conditions)", ""]
     for m in METHOD_ORDER:
         if m in tables.get("paper", {}):
@@ -234,6 +235,74 @@ def render(results: dict, fig: dict) -> str:
         lines.append(f"![{key}](figures/{name})")
         lines.append("")
     return "\n".join(lines) + "\n"
+
+
+TRAINED = ("salad1", "salad2", "pasta", "orange")
+"""The conditions with the demonstrations' own foods and geometry."""
+
+
+def diagnose(results: dict, name: str) -> dict:
+    """Which problem a model's failures point to, from this run's numbers: `works` at 90 %
+    or more; otherwise a learning problem — `latency` when the hold-free 1 ms timing gains
+    20 points or more, `out_of_distribution` when the trained conditions succeed (≥ 60 %)
+    and the others fail (≤ half of that), else `closed_loop_drift` (off the demonstration in
+    closed loop although close teacher-forced). The unreactive replays' rate is given beside
+    it: what the control structure achieves with no reaction at all."""
+    tables = results["tables"]
+    model = results["models"][name]
+    paper = tables["paper"][name]
+    rate = paper["total"]["rate"]
+    collection = "possym" if model["method"] == "sm-wo-force" else "4ch"
+    cross = results["diagnostics"].get(f"replay-cross-{collection}")
+    cross_rate = cross["total"]["rate"] if cross else None
+    d: dict = {"rate": rate, "replay_cross_rate": cross_rate}
+    if rate >= 0.9:
+        d["kind"] = "works"
+        return d
+    fast = tables.get("paper-interleaved", {}).get(name)
+    if fast is not None:
+        d["interleaved_rate"] = fast["total"]["rate"]
+        if fast["total"]["rate"] >= rate + 0.2:
+            d["kind"] = "latency"
+            return d
+    rows = paper["rows"]
+    trained = [r for r in rows if r["condition"] in TRAINED]
+    other = [r for r in rows if r["condition"] not in TRAINED]
+    if trained and other:
+        t = sum(r["successes"] for r in trained) / sum(r["trials"] for r in trained)
+        o = sum(r["successes"] for r in other) / sum(r["trials"] for r in other)
+        d["trained_rate"], d["untrained_rate"] = t, o
+        if t >= 0.6 and o <= t / 2:
+            d["kind"] = "out_of_distribution"
+            return d
+    d["kind"] = "closed_loop_drift"
+    return d
+
+
+_KIND_TEXT = {
+    "works": "succeeds at the paper's level",
+    "latency": "a learning problem tied to timing: without the 20 ms hold it does much better",
+    "out_of_distribution": "a learning problem of out-of-distribution inputs: it succeeds "
+    "on the trained conditions and fails on new foods and geometry",
+    "closed_loop_drift": "a learning problem of closed-loop drift: its closed loop leaves "
+    "the demonstration (see the prediction figures and their divergence times) although its "
+    "teacher-forced prediction is close",
+}
+
+
+def _why_text(results: dict) -> list[str]:
+    paper = results["tables"].get("paper", {})
+    out = ["", "### Why (diagnosis per model, computed from this run)", ""]
+    for name in paper:
+        d = results["diagnosis"][name]
+        extra = ""
+        if d.get("replay_cross_rate") is not None:
+            extra = (
+                f" (model {_pct(d['rate'])}; the demonstrations replayed unreactively on the "
+                f"same conditions {_pct(d['replay_cross_rate'])})"
+            )
+        out.append(f"- {name}: {_KIND_TEXT[d['kind']]}{extra}.")
+    return out
 
 
 def _findings_text(results: dict) -> list[str]:
@@ -420,6 +489,7 @@ def write_report(out: Path, protocol, record: dict, specs, summaries: dict) -> d
         "prediction": fig.get("prediction", {}),
     }
     results["findings"] = findings(results)
+    results["diagnosis"] = {n: diagnose(results, n) for n in results["tables"].get("paper", {})}
     paper = results["tables"].get("paper", {})
     measured = {n: t["total"]["rate"] for n, t in paper.items()}
     if measured:
