@@ -215,6 +215,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     protocol = args.protocol or ("quick" if args.quick else "full")
     out = args.out or Path("out") / f"experiment-{Path(protocol).stem}"
     kwargs = {"jobs": args.jobs} if args.jobs else {}
+    kwargs["fresh"] = args.fresh
     results = run_experiment(
         ExperimentConfig(protocol=protocol, out=out, **kwargs), progress=not args.no_progress
     )
@@ -239,6 +240,9 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     )
     ex.add_argument("--out", type=Path, metavar="DIR", help="default out/experiment-PROTOCOL")
     ex.add_argument("--jobs", type=int, default=0, metavar="N", help="worker processes")
+    ex.add_argument(
+        "--fresh", action="store_true", help="remove an earlier experiment in --out first"
+    )
     ex.add_argument("--no-progress", action="store_true", help="no progress bar")
     ex.set_defaults(func=_cmd_experiment)
 

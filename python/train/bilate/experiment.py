@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -57,6 +58,8 @@ class ExperimentConfig:
     """The experiment folder (created; a re-run into it resumes)."""
     jobs: int = field(default_factory=lambda: max(1, min(2, os.cpu_count() or 1)))
     """Worker processes (default: up to 2, this machine's cores)."""
+    fresh: bool = False
+    """Remove `out` first instead of resuming it."""
     scenarios: Path = field(default_factory=default_scenarios)
     """Folder of the scenario files."""
 
@@ -117,6 +120,18 @@ def _file_hash(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
 
 
+def code_digest() -> str:
+    """A hash of the code that produces results: the bilate_sim extension module (the Rust
+    world, controller and judge) and the bilate package's sources."""
+    import bilate_sim
+
+    h = hashlib.sha256(Path(bilate_sim.__file__).read_bytes())
+    for f in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def protocol_record(p: Protocol, scenarios: Path) -> dict:
     """What OUT/protocol.json holds: the protocol, its digest, versions, scenario hashes."""
     import bilate_sim
@@ -136,6 +151,7 @@ def protocol_record(p: Protocol, scenarios: Path) -> dict:
             "python": sys.version.split()[0],
         },
         "judge": "crates/sim_touch/src/judge.rs of bilate_sim " + bilate_sim.__version__,
+        "code": code_digest(),
         "scenarios": {name: _file_hash(scenarios / name) for name in sorted(files)},
     }
 
@@ -152,7 +168,12 @@ def _check_protocol(out: Path, record: dict) -> None:
         if old.get("digest") != record["digest"] or old.get("scenarios") != record["scenarios"]:
             raise ExperimentError(
                 f"{out} holds an experiment of another protocol "
-                f"({old.get('protocol', {}).get('name', '?')}); use a new --out"
+                f"({old.get('protocol', {}).get('name', '?')}); use a new --out or --fresh"
+            )
+        if old.get("code") != record["code"]:
+            raise ExperimentError(
+                f"{out} was made by other code (bilate_sim or bilate changed since); its "
+                "stages cannot be reused: use a new --out or --fresh"
             )
         return
     out.mkdir(parents=True, exist_ok=True)
@@ -374,6 +395,8 @@ def run_experiment(config: ExperimentConfig, progress: bool = True) -> dict:
     protocol = load_protocol(config.protocol)
     out = Path(config.out)
     record = protocol_record(protocol, config.scenarios)
+    if config.fresh and out.is_dir() and (out / "protocol.json").exists():
+        shutil.rmtree(out)
     _check_protocol(out, record)
     jobs = plan(protocol, out, config.scenarios)
     summaries = run_jobs(out.resolve(), jobs, config.jobs, progress)

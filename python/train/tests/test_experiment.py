@@ -180,3 +180,14 @@ def test_an_out_that_is_a_file_is_refused(tmp_path, capsys) -> None:
     code = main(["experiment", "--quick", "--out", str(out)])
     err = capsys.readouterr().err
     assert code == 2 and "not a folder" in err and err.count("\n") == 1
+
+
+def test_results_of_other_code_are_not_reused(mini, tmp_path, capsys) -> None:
+    out = tmp_path / "copy"
+    shutil.copytree(mini["root"] / "a", out, symlinks=True)
+    record = json.loads((out / "protocol.json").read_text())
+    record["code"] = "0" * 16  # as if bilate_sim or bilate had changed since
+    (out / "protocol.json").write_text(json.dumps(record))
+    code = main(["experiment", "--protocol", str(mini["protocol"]), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and "other code" in err and err.count("\n") == 1
