@@ -5,9 +5,9 @@
 //!
 //! Asserted: the loop keeps its schedule (exactly 4000 iterations, every 1 kHz sample
 //! recorded without a gap, nothing dropped by the recorder); its per-period work is bounded by
-//! construction — it takes at most `ipc.command_buffer + 2` = 6 frames per period — and at
-//! p99 stays within the period (a generous bound: the loop runs without SCHED_FIFO here and
-//! shares two cores with the flooder; the figures are printed, speed is benchmarked
+//! construction — it takes at most `ipc.command_buffer + 2` = 6 frames per period — and its
+//! p99 stays under a quarter of the period; with SCHED_FIFO fewer than 10 % of the periods
+//! overrun (generous bounds, stated below; the figures are printed, speed is benchmarked
 //! elsewhere); the excess is dropped and counted (`commands_overflowed` > 0; what iceoryx2
 //! overwrote in its 4-deep subscriber buffer is sent − received − overflowed, printed);
 //! no flooded frame is applied unless valid, and the valid ones still drive the slave.
@@ -104,12 +104,17 @@ fn a_100_khz_command_flood_is_dropped_and_counted_and_the_loop_keeps_time() {
     assert!(n("commands_received") <= 6 * ITERATIONS);
     assert!(n("commands_overflowed") > 0, "the excess is counted");
     assert!(n("commands_received") + n("commands_overflowed") <= sent);
-    assert!(n("work_p99_ns") < 1_000_000, "work p99 within the 1 ms period");
-    // Timing: with SCHED_FIFO the flooder (normal priority) cannot delay the loop's wake-ups;
-    // bound: fewer than 1 % of the periods overrun (0.3 % without any flood on this VM).
-    // Without SCHED_FIFO a busy process on a 2-core machine delays any thread, flood or not.
+    // Timing. What the flood can change through the daemon is the loop's work per period:
+    // bounded by construction (6 frames), measured p99 ≈ 30 µs under the flood against
+    // ≈ 12 µs without; bound: a quarter of the period (generous: preemption on this shared
+    // VM counts as work too). Overruns depend on the machine more than on the flood (with
+    // SCHED_FIFO 2-3 in 4000 periods on a quiet VM, 46 under a load average of 5); bound:
+    // fewer than 10 % of the periods, which a loop that took every flooded frame (≈ 100 a
+    // period) would not meet. Without SCHED_FIFO a busy process on a 2-core machine delays
+    // any thread, flood or not: the overrun bound is then not checked.
+    assert!(n("work_p99_ns") < 250_000, "work p99 {} µs", n("work_p99_ns") / 1000);
     if summary["sched_fifo"] == true {
-        assert!(n("overruns") < ITERATIONS / 100, "{} overruns", n("overruns"));
+        assert!(n("overruns") < ITERATIONS / 10, "{} overruns", n("overruns"));
     } else {
         eprintln!("faults_flood: no SCHED_FIFO here; the overrun bound is not checked");
     }
