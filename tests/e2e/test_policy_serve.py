@@ -6,10 +6,8 @@ from __future__ import annotations
 
 import json
 import os
-import select
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -17,6 +15,7 @@ import pytest
 from bilate.collect import CollectConfig, collect
 from bilate.train import TrainConfig, train
 from conftest import ROOT, bilated
+from fault_rig import start_host
 from mcap.reader import make_reader
 
 
@@ -81,33 +80,8 @@ def test_the_policy_host_drives_the_daemon_and_its_death_means_hold(
         stderr=subprocess.PIPE,
         text=True,
     )
-    host = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "bilate.cli",
-            "policy",
-            "serve",
-            "--model",
-            str(model),
-            "--prefix",
-            prefix,
-            "--backend",
-            backend,
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
     # Wait until the host has loaded its model and connected, let it drive for 2.5 s, kill it.
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([host.stderr], [], [], 1.0)
-        if ready and "bilate policy serve:" in host.stderr.readline():
-            break
-        assert host.poll() is None, host.stderr.read()
-    else:
-        pytest.fail("the policy host never connected")
+    host = start_host(model, prefix, backend)
     time.sleep(2.5)
     host.send_signal(signal.SIGKILL)
     host.wait(timeout=30)
