@@ -20,6 +20,13 @@ class TrialResult(TypedDict):
 class SlavePolicy(Protocol):
     def act(self, slave: list[float]) -> Sequence[float]: ...
 
+class BatchSlavePolicy(Protocol):
+    """One policy for a whole batch: `reset(n)` (optional) before the first period, then
+    `act_batch` once per policy period with the n slave 9-vectors (an ended trial repeats
+    its last state; its answer is ignored) returning n commands of 6 or 9 numbers."""
+
+    def act_batch(self, slaves: list[list[float]]) -> Sequence[Sequence[float]]: ...
+
 def run_trial(
     scenario: str,
     drive: str,
@@ -32,11 +39,20 @@ def run_trial(
     beta: float = 0.5,
 ) -> TrialResult: ...
 def run_batch(
-    scenario: str,
+    scenario: str | Sequence[str],
     drive: str,
     seeds: Sequence[int],
     out_dir: str | PathLike[str] | None = None,
-) -> list[TrialResult]: ...
+    policy: BatchSlavePolicy | Sequence[SlavePolicy | NativePolicy] | None = None,
+    law: str = "sm-4ch",
+    period_s: float = 0.02,
+    latency_s: float = 0.02,
+    beta: float = 0.5,
+    threads: int = 0,
+) -> list[TrialResult]:
+    """len(seeds) trials stepped together (scenario: one file, or one per seed); with
+    drive autonomous/shared-4ch one batch policy or one policy per trial; `threads` (0: all
+    cores) run the trials between policy calls. Results are in seed order."""
 def check_scenario(scenario: str) -> str: ...
 
 class NativePolicy:

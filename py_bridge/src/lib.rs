@@ -2,11 +2,13 @@
 //! `sim_touch` (dora's split: the core stays in Rust crates; Python exceptions exist only
 //! here, and every message names the bad argument).
 
+mod batch;
+
 use std::path::PathBuf;
 
 use bilateral::{CommandFrame, ControllerConfig, Method, Mode, StateFrame};
 use pyo3::{
-    exceptions::{PyOSError, PyRuntimeError, PyValueError},
+    exceptions::{PyOSError, PyValueError},
     prelude::*,
     types::PyDict,
 };
@@ -17,9 +19,9 @@ use sim_touch::{
 };
 
 /// Drives accepted by `run_trial`.
-const DRIVES: &str = "teleop-4ch, teleop-possym, hold, autonomous, shared-4ch";
+pub(crate) const DRIVES: &str = "teleop-4ch, teleop-possym, hold, autonomous, shared-4ch";
 
-fn parse_law(law: &str) -> PyResult<Method> {
+pub(crate) fn parse_law(law: &str) -> PyResult<Method> {
     match law {
         "sm-4ch" => Ok(Method::Sm4ch),
         "ss-4ch" => Ok(Method::Ss4ch),
@@ -30,7 +32,7 @@ fn parse_law(law: &str) -> PyResult<Method> {
     }
 }
 
-fn load_scenario(scenario: &str) -> PyResult<Scenario> {
+pub(crate) fn load_scenario(scenario: &str) -> PyResult<Scenario> {
     Scenario::load(std::path::Path::new(scenario)).map_err(|e| match e {
         ScenarioError::Io { .. } => PyOSError::new_err(format!("scenario: {e}")),
         other => PyValueError::new_err(format!("scenario: {other}")),
@@ -39,10 +41,10 @@ fn load_scenario(scenario: &str) -> PyResult<Scenario> {
 
 /// A Python object with `act(slave: list[float]) -> sequence of 9 floats` and optionally
 /// `reset()`, called every policy period with the GIL held.
-struct PyPolicy {
-    obj: Py<PyAny>,
-    dims: u32,
-    error: Option<PyErr>,
+pub(crate) struct PyPolicy {
+    pub(crate) obj: Py<PyAny>,
+    pub(crate) dims: u32,
+    pub(crate) error: Option<PyErr>,
 }
 
 impl Policy for PyPolicy {
@@ -86,7 +88,7 @@ impl Policy for PyPolicy {
     }
 }
 
-fn summary_dict<'py>(py: Python<'py>, s: &TrialSummary) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn summary_dict<'py>(py: Python<'py>, s: &TrialSummary) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("success", s.verdict.success)?;
     d.set_item("reason", s.verdict.reason.map(|r| r.name()))?;
@@ -101,7 +103,7 @@ fn summary_dict<'py>(py: Python<'py>, s: &TrialSummary) -> PyResult<Bound<'py, P
 }
 
 /// The MCAP sink of one trial, written to `out` (refused if it exists).
-fn sink_for(
+pub(crate) fn sink_for(
     out: &std::path::Path,
     scenario: &Scenario,
     seed: u64,
@@ -124,7 +126,7 @@ fn sink_for(
     McapTrialSink::create(out, meta).map_err(|e| PyOSError::new_err(format!("out: {e}")))
 }
 
-fn finish(sink: McapTrialSink, out: &std::path::Path) -> PyResult<()> {
+pub(crate) fn finish(sink: McapTrialSink, out: &std::path::Path) -> PyResult<()> {
     match sink.finish() {
         Ok((r, 0)) if r.failure.is_none() && r.dropped_records == 0 => Ok(()),
         Ok((r, lost)) => Err(PyOSError::new_err(format!(
@@ -134,6 +136,24 @@ fn finish(sink: McapTrialSink, out: &std::path::Path) -> PyResult<()> {
         ))),
         Err(e) => Err(PyOSError::new_err(format!("out: {e}"))),
     }
+}
+
+/// Checks a policy's period and latency [s] and the shared-control share.
+pub(crate) fn check_timing(period_s: f64, latency_s: f64, beta: f64) -> PyResult<()> {
+    if !(0.0..=1.0).contains(&beta) {
+        return Err(PyValueError::new_err(format!("beta must be in [0, 1], got {beta}")));
+    }
+    if !(period_s >= 1e-3 && period_s.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "period_s must be at least 0.001, got {period_s}"
+        )));
+    }
+    if !(latency_s >= 0.0 && latency_s.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "latency_s must be non-negative, got {latency_s}"
+        )));
+    }
+    Ok(())
 }
 
 /// Runs one 7 s lock-step trial of `scenario` (a TOML file) and returns the judge's verdict
@@ -158,20 +178,8 @@ fn run_trial<'py>(
     beta: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let sc = load_scenario(scenario)?;
-    if !(0.0..=1.0).contains(&beta) {
-        return Err(PyValueError::new_err(format!("beta must be in [0, 1], got {beta}")));
-    }
     let method = parse_law(law)?;
-    if !(period_s >= 1e-3 && period_s.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "period_s must be at least 0.001, got {period_s}"
-        )));
-    }
-    if !(latency_s >= 0.0 && latency_s.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "latency_s must be non-negative, got {latency_s}"
-        )));
-    }
+    check_timing(period_s, latency_s, beta)?;
     let mut sink = match &out {
         Some(p) => Some(sink_for(p, &sc, seed, drive)?),
         None => None,
@@ -236,55 +244,6 @@ fn run_trial<'py>(
     summary_dict(py, &summary)
 }
 
-/// Runs `len(seeds)` teleoperated or hold trials of one scenario in one call (no Python
-/// involved while they run); `out_dir` records each as `{name}-{seed}.mcap`.
-#[pyfunction]
-#[pyo3(signature = (scenario, drive, seeds, out_dir=None))]
-fn run_batch<'py>(
-    py: Python<'py>,
-    scenario: &str,
-    drive: &str,
-    seeds: Vec<u64>,
-    out_dir: Option<PathBuf>,
-) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let sc = load_scenario(scenario)?;
-    let d = match drive {
-        "teleop-4ch" => Mode::Teleop4ch,
-        "teleop-possym" => Mode::TeleopPossym,
-        "hold" => Mode::Hold,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "drive must be teleop-4ch, teleop-possym or hold for a batch, got '{other}'"
-            )));
-        }
-    };
-    let mut results = Vec::with_capacity(seeds.len());
-    for seed in seeds {
-        let out = out_dir.as_ref().map(|dir| dir.join(format!("{}-{seed}.mcap", sc.name)));
-        let mut sink = match &out {
-            Some(p) => Some(sink_for(p, &sc, seed, drive)?),
-            None => None,
-        };
-        let summary = py
-            .detach(|| {
-                let drive_of = if d == Mode::Hold { Drive::Hold } else { Drive::Teleop(d) };
-                rust_run_trial(
-                    &sc,
-                    drive_of,
-                    seed,
-                    &ControllerConfig::default(),
-                    sink.as_mut().map(|s| s as &mut dyn sim_touch::TrialSink),
-                )
-            })
-            .map_err(|e| PyRuntimeError::new_err(format!("scenario: {e}")))?;
-        if let (Some(s), Some(p)) = (sink, &out) {
-            finish(s, p)?;
-        }
-        results.push(summary_dict(py, &summary)?);
-    }
-    Ok(results)
-}
-
 /// The native Rust LSTM (`crates/policy`) over the same model folder as the torch policy:
 /// `act(slave9) -> command9` with the LSTM state carried, `reset()` for a new episode.
 #[pyclass(name = "NativePolicy", unsendable)]
@@ -334,7 +293,7 @@ fn check_scenario(scenario: &str) -> PyResult<String> {
 #[pymodule]
 fn bilate_sim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_trial, m)?)?;
-    m.add_function(wrap_pyfunction!(run_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(batch::run_batch, m)?)?;
     m.add_function(wrap_pyfunction!(check_scenario, m)?)?;
     m.add_class::<PyNativePolicy>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -16,6 +16,7 @@ pub mod replay;
 pub mod rng;
 pub mod scenario;
 pub mod scene;
+pub mod stepper;
 pub mod trial;
 pub mod world;
 
@@ -24,5 +25,6 @@ pub use judge::{Failure, Verdict};
 pub use replay::{MasterRecorder, ReplayPolicy};
 pub use scenario::{Scenario, ScenarioError};
 pub use scene::Scene;
+pub use stepper::{DriveSpec, Trial};
 pub use trial::{Drive, Policy, PolicyTiming, Sample, TrialSink, TrialSummary, run_trial};
 pub use world::World;

@@ -3,18 +3,15 @@
 //! (hold), advanced together one 1 ms period at a time with no wall clock.
 
 use bilateral::{
-    BilateralController, Command, CommandFrame, ControllerConfig, ControllerConfigError, Method,
-    Mode, StateFrame, StepInput, StepOutput, ValidCommand,
+    CommandFrame, ControllerConfig, ControllerConfigError, Method, Mode, StateFrame, StepOutput,
 };
-use dynamics::Vector3;
 use serde::Serialize;
 use thiserror::Error;
 
 use crate::{
-    geometry::WorldGeometry,
-    judge::{Judge, JudgeInput, Verdict},
+    judge::Verdict,
     scenario::Scenario,
-    scene::Scene,
+    stepper::Trial,
     world::{PeriodReport, World},
 };
 
@@ -132,43 +129,8 @@ pub enum TrialError {
     Unreachable(String),
 }
 
-/// 64-bit FNV-1a.
-#[derive(Debug, Clone, Copy)]
-struct Fnv(u64);
-
-impl Fnv {
-    fn add(&mut self, v: &Vector3<f64>) {
-        for x in v.iter() {
-            for b in x.to_bits().to_le_bytes() {
-                self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01B3);
-            }
-        }
-    }
-}
-
-fn frame_of(seq: u64, t_s: f64, episode: u32, out: &StepOutput, mode: Mode) -> StateFrame {
-    let pack = |e: &dynamics::Estimates| {
-        let mut v = [0.0; 9];
-        for i in 0..3 {
-            v[i] = e.theta[i];
-            v[3 + i] = e.dtheta[i];
-            v[6 + i] = e.tau_res[i];
-        }
-        v
-    };
-    StateFrame {
-        seq,
-        time_ns: (t_s * 1e9).round() as u64,
-        episode,
-        mode: mode.code(),
-        flags: out.flags,
-        reserved: 0,
-        slave: pack(&out.est_s),
-        master: pack(&out.est_m),
-    }
-}
-
-/// Runs one trial of `scenario` with `seed`, lock-step, as fast as the machine goes.
+/// Runs one trial of `scenario` with `seed`, lock-step, as fast as the machine goes
+/// (`stepper::Trial` driven by one `Policy`).
 pub fn run_trial(
     scenario: &Scenario,
     drive: Drive<'_>,
@@ -176,140 +138,13 @@ pub fn run_trial(
     controller: &ControllerConfig,
     mut sink: Option<&mut dyn TrialSink>,
 ) -> Result<TrialSummary, TrialError> {
-    let geo = WorldGeometry::new(&scenario.world);
-    let mode = match &drive {
-        Drive::Teleop(m @ (Mode::Teleop4ch | Mode::TeleopPossym)) => *m,
-        Drive::Teleop(m) => return Err(TrialError::NotTeleop(*m)),
-        Drive::Autonomous { method, .. } => Mode::Autonomous(*method),
-        Drive::Shared { .. } => Mode::Teleop4ch,
-        Drive::Hold => Mode::Hold,
-    };
-    let teleop = matches!(drive, Drive::Teleop(_) | Drive::Shared { .. });
-    let mut scene = Scene::new(scenario, seed, teleop).map_err(|e| TrialError::Unreachable(e.0))?;
-    let (theta_m, theta_s) = scene.world.measure();
-    let mut ctl = BilateralController::new(*controller, mode, theta_m, theta_s)?;
-    ctl.warm_start_gravity();
-    let (mut policy, timing) = match drive {
-        Drive::Autonomous { policy, timing, .. } => (Some(policy), timing),
-        Drive::Shared { policy, timing, beta } => {
-            ctl.set_shared(Some(beta));
-            (Some(policy), timing)
-        }
-        _ => (None, PolicyTiming::default()),
-    };
-    if let Some(p) = policy.as_deref_mut() {
+    let (spec, policy) = drive.split();
+    let mut trial = Trial::new(scenario, spec, seed, controller)?;
+    if let Some(p) = policy {
         p.reset();
-    }
-    let mut judge = Judge::new(geo);
-    let mut hash = Fnv(0xCBF2_9CE4_8422_2325);
-    let n = (scenario.duration_s / PERIOD_S).round() as u64;
-    let policy_every = ((timing.period_s / PERIOD_S).round() as u64).max(1);
-    let latency = (timing.latency_s / PERIOD_S).round() as u64;
-    let mut pending: std::collections::VecDeque<(u64, CommandFrame)> = Default::default();
-    let mut active: Option<ValidCommand> = None;
-    let (mut peak_food, mut peak_spoon, mut rejected, mut seq) = (0.0f64, 0.0f64, 0u64, 0u64);
-    let mut phases = scene.phases();
-    let mut last: Option<(PeriodReport, StepOutput)> = None;
-
-    for k in 0..n {
-        let t_s = k as f64 * PERIOD_S;
-        // 1. The humans perceive and act (their hands are physics inside the world).
-        scene.humans_act(PERIOD_S);
-        // 2. A command that was computed `latency` ago takes effect now.
-        let mut arrived = None;
-        while pending.front().is_some_and(|(due, _)| *due <= k) {
-            let (_, frame) = pending.pop_front().expect("checked");
-            match Command::from_frame(&frame).validate(&controller.safety) {
-                Ok(c) => active = Some(c),
-                Err(e) => {
-                    rejected += 1;
-                    if let Some(s) = sink.as_deref_mut() {
-                        s.event(t_s, "frame_dropped", &e.to_string());
-                    }
-                }
-            }
-            arrived = Some(frame);
+        while let Some(frame) = trial.advance(sink.as_deref_mut()) {
+            trial.answer(p.command(&frame));
         }
-        // 3. Control.
-        let (theta_m, theta_s) = scene.world.measure();
-        let out = ctl.step(StepInput { theta_m, theta_s, command: active.as_ref() });
-        // 4. The policy sees the state every policy period.
-        let mut state_frame = None;
-        if let Some(p) = policy.as_deref_mut() {
-            if k % policy_every == 0 {
-                let frame = frame_of(seq, t_s, 0, &out, mode);
-                seq += 1;
-                let cmd = p.command(&frame);
-                pending.push_back((k + latency.max(1), cmd));
-                state_frame = Some(frame);
-            }
-        }
-        // 5. Physics.
-        let report = scene.step(&out.tau_ref_m, &out.tau_ref_s, PERIOD_S);
-        let world = &scene.world;
-        hash.add(&world.master.theta);
-        hash.add(&world.slave.theta);
-        hash.add(&world.food.p);
-        peak_food = peak_food.max(report.contacts.food_total_n);
-        peak_spoon = peak_spoon.max(report.contacts.spoon_plate_n);
-        let (spoon, _) = world.spoon();
-        judge.observe(&JudgeInput {
-            t_s: world.t_s,
-            report: &report,
-            food_p: world.food.p,
-            food_v: world.food.v,
-            spoon,
-            slave_dtheta1: world.slave.dtheta[0],
-            crushed_at_s: world.crushed_at_s,
-        });
-        if let Some(s) = sink.as_deref_mut() {
-            let now = scene.phases();
-            if now.0 != phases.0 {
-                if let Some(p) = now.0 {
-                    s.event(t_s, "phase", &format!("operator:{}", p.name()));
-                }
-            }
-            if now.1 != phases.1 {
-                s.event(t_s, "phase", &format!("partner:{}", now.1.name()));
-            }
-            phases = now;
-            s.sample(&Sample {
-                t_s,
-                step: &out,
-                report: &report,
-                world: &scene.world,
-                state_frame: state_frame.as_ref(),
-                command_frame: arrived.as_ref(),
-            });
-        }
-        last = Some((report, out));
     }
-    let (report, _) = last.expect("a trial has at least one period");
-    let world = &scene.world;
-    let (spoon, _) = world.spoon();
-    let verdict = judge.verdict(&JudgeInput {
-        t_s: world.t_s,
-        report: &report,
-        food_p: world.food.p,
-        food_v: world.food.v,
-        spoon,
-        slave_dtheta1: world.slave.dtheta[0],
-        crushed_at_s: world.crushed_at_s,
-    });
-    if let Some(s) = sink {
-        let detail = match verdict.reason {
-            None => "success".to_owned(),
-            Some(r) => format!("{} at {:.3} s", r.name(), verdict.time_s),
-        };
-        s.event(world.t_s, "verdict", &detail);
-    }
-    Ok(TrialSummary {
-        verdict,
-        peak_food_force_n: peak_food,
-        peak_spoon_plate_n: peak_spoon,
-        hash: hash.0,
-        samples: n,
-        rejected_commands: rejected,
-        partner_transport_s: scene.partner_transport_s(),
-    })
+    Ok(trial.finish(sink))
 }

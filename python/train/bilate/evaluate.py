@@ -55,12 +55,17 @@ class EvalConfig:
     """"torch" (bilate.policy) or "native" (the Rust LSTM, bilate_sim.NativePolicy)."""
     timing: str = "zoh"
     """How commands reach the loop (`bilate.timing`): "zoh" (paper), "interp", "interleaved"."""
+    batch: int = 60
+    """Trials stepped together in one `bilate_sim.run_batch` call (one batched policy call per
+    20 ms for all of them); the verdicts do not depend on it beyond float32 rounding."""
 
     def __post_init__(self) -> None:
         if self.trials < 1:
             raise EvalError(f"trials must be at least 1, got {self.trials}")
         if self.backend not in BACKENDS:
             raise EvalError(f"unknown backend '{self.backend}' (expected torch or native)")
+        if self.batch < 1:
+            raise EvalError(f"batch must be at least 1, got {self.batch}")
         if self.timing not in TIMINGS:
             raise EvalError(f"unknown timing '{self.timing}' (expected {', '.join(TIMINGS)})")
 
@@ -89,6 +94,26 @@ def policy_factory(model: Path, backend: str):
     return lambda: Policy(loaded)
 
 
+def batch_policy(model: Path, backend: str, timing: str, n: int):
+    """What `bilate_sim.run_batch` steps n trials with, and its (period_s, latency_s).
+
+    The paper's timing on torch: one `BatchPolicy` (a batched LSTM call per 20 ms for all n
+    trials). Otherwise one policy per trial: `NativePolicy` objects (stepped in Rust) or the
+    timing adapters of `bilate.timing` around fresh policies.
+    """
+    make = policy_factory(model, backend)
+    probe = adapter(timing, make)
+    period = (probe.period_s, probe.latency_s)
+    if timing == "zoh" and backend == "torch":
+        from bilate.export import load_model
+        from bilate.policy import BatchPolicy
+
+        return BatchPolicy(load_model(model)), period
+    if timing == "zoh":
+        return [make() for _ in range(n)], period
+    return [probe] + [adapter(timing, make) for _ in range(n - 1)], period
+
+
 def evaluate(config: EvalConfig, progress: bool = True) -> dict:
     """Runs every trial of every condition; writes OUT/results.json and OUT/table.md."""
     import bilate_sim
@@ -97,45 +122,47 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
 
     from bilate.export import read_header
 
-    torch.set_num_threads(1)  # one policy step at a time: threads only add latency
+    torch.set_num_threads(1)  # small batched steps: threads only add latency
     conditions = config.condition_list()
     method = read_header(config.model).method
-    make = policy_factory(config.model, config.backend)
-    drive = adapter(config.timing, make)
+    trials = [
+        (i, str(path), config.seed + 100 * i + k)
+        for i, (_, path) in enumerate(conditions)
+        for k in range(config.trials)
+    ]
+    bar = tqdm(total=len(trials), desc=f"eval {method}", unit="trial", disable=not progress)
+    verdicts: list[list[dict]] = [[] for _ in conditions]
+    for start in range(0, len(trials), config.batch):
+        chunk = trials[start : start + config.batch]
+        policy, (period_s, latency_s) = batch_policy(
+            config.model, config.backend, config.timing, len(chunk)
+        )
+        results = bilate_sim.run_batch(
+            [path for _, path, _ in chunk],
+            "autonomous",
+            [seed for _, _, seed in chunk],
+            policy=policy,
+            law=method,
+            period_s=period_s,
+            latency_s=latency_s,
+        )
+        for (i, _, seed), r in zip(chunk, results, strict=True):
+            verdicts[i].append({"seed": seed, **r})
+        bar.update(len(chunk))
+    bar.close()
     rows = []
-    bar = tqdm(
-        total=len(conditions) * config.trials,
-        desc=f"eval {method}",
-        unit="trial",
-        disable=not progress,
-    )
-    for i, (group, path) in enumerate(conditions):
-        verdicts = []
-        for k in range(config.trials):
-            seed = config.seed + 100 * i + k
-            r = bilate_sim.run_trial(
-                str(path),
-                "autonomous",
-                seed=seed,
-                policy=drive,
-                law=method,
-                period_s=drive.period_s,
-                latency_s=drive.latency_s,
-            )
-            verdicts.append({"seed": seed, **r})
-            bar.update(1)
-        ok = sum(v["success"] for v in verdicts)
+    for (group, path), vs in zip(conditions, verdicts, strict=True):
+        ok = sum(v["success"] for v in vs)
         rows.append(
             {
                 "group": group,
                 "condition": path.stem,
                 "successes": ok,
-                "trials": len(verdicts),
-                "reasons": dict(Counter(v["reason"] for v in verdicts if not v["success"])),
-                "verdicts": verdicts,
+                "trials": len(vs),
+                "reasons": dict(Counter(v["reason"] for v in vs if not v["success"])),
+                "verdicts": vs,
             }
         )
-    bar.close()
     total_ok = sum(r["successes"] for r in rows)
     total = sum(r["trials"] for r in rows)
     results = {

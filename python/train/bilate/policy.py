@@ -6,6 +6,7 @@ returns the contents of the command frame (`bilate.frames`, the same order):
     x = input_from_state(method, slave9)          9-dim, or (θ, θ̇) 6-dim for sm-wo-force
     z = input_norm.normalize(x)                   float64, then float32 into the LSTM
     ẑ, state = lstm.step(z, state)                the recurrent state is carried between calls
+                                                  (row 0 of a batch of 2: `step_rows`)
     y = target_norm.denormalize(ẑ)                float64
     y += residual_base(method, x)                 target "residual" only: (θs, θ̇s, -τs) for
                                                   sm-4ch, (θs, θ̇s, τs) for ss-4ch, (θs, θ̇s)
@@ -30,6 +31,27 @@ from bilate.dataset import input_from_state, residual_base
 from bilate.export import LoadedModel, ModelHeader, load_model
 from bilate.frames import FULL_DIMS
 from bilate.models import State
+
+ROW_STRIDE = 2
+"""Episode i of a step is row `ROW_STRIDE * i` of the LSTM's batch (zero rows between).
+torch's CPU kernels compute rows in pairs, the second of a pair with other rounding than the
+first, and a lone row with yet another kernel: last-bit differences that a diverging closed
+loop amplifies into other verdicts. On even rows every episode is computed bit for bit alike,
+alone or in a batch of any size, so a trial's result does not depend on what runs beside it
+(tested in test_policy.py)."""
+
+
+def step_rows(
+    model, z: np.ndarray, state: State | None, device: torch.device
+) -> tuple[np.ndarray, State]:
+    """One LSTM step of n episodes: normalised inputs z [n, D] → (outputs [n, O] float64,
+    new state), episode i on row `ROW_STRIDE * i` (the zero rows between are dropped)."""
+    n = z.shape[0]
+    with torch.inference_mode():
+        zt = torch.zeros((ROW_STRIDE * n, z.shape[1]), dtype=torch.float32, device=device)
+        zt[::ROW_STRIDE] = torch.as_tensor(z, dtype=torch.float32, device=device)
+        out, state = model.step(zt, state)
+        return out[::ROW_STRIDE].to("cpu", torch.float64).numpy(), state
 
 
 class PolicyError(ValueError):
@@ -81,13 +103,57 @@ class Policy:
             raise PolicyError(f"slave state holds NaN or Inf: {s.tolist()}")
         x = input_from_state(self.method, s)
         z = self.header.input_norm.normalize(x)
-        with torch.inference_mode():
-            zt = torch.as_tensor(z, dtype=torch.float32, device=self.device)
-            out, self._state = self.model.step(zt, self._state)
-            y_norm = out.to("cpu", torch.float64).numpy()
-        y = self.header.target_norm.denormalize(y_norm)
+        y_norm, self._state = step_rows(self.model, z[None, :], self._state, self.device)
+        y = self.header.target_norm.denormalize(y_norm[0])
         if self.header.target == "residual":
             y = y + residual_base(self.method, x)
         command = np.zeros(FULL_DIMS, dtype=np.float64)
         command[: y.shape[0]] = y
         return command
+
+
+class BatchPolicy:
+    """N independent episodes of one model stepped together: one batched LSTM call per period.
+
+    The batch policy of `bilate_sim.run_batch`: `reset(n)` starts n episodes, `act_batch(rows)`
+    takes their n slave 9-vectors and returns n command 9-vectors (lists of floats), the same
+    per row as `Policy.act`, bit for bit (`ROW_STRIDE`).
+    """
+
+    def __init__(self, loaded: LoadedModel, device: str | torch.device = "cpu") -> None:
+        self.header: ModelHeader = loaded.header
+        self.model = loaded.model.to(device).eval()
+        self.device = torch.device(device)
+        self._state: State | None = None
+        self._n = 0
+
+    @property
+    def method(self) -> str:
+        """The model's method ("sm-4ch", "ss-4ch", "sm-wo-force")."""
+        return self.header.method
+
+    def reset(self, n: int) -> None:
+        """Start n new episodes (the recurrent state of each is zero)."""
+        if n < 1:
+            raise PolicyError(f"a batch needs at least one episode, got {n}")
+        self._state = None
+        self._n = n
+
+    def act_batch(self, slaves) -> list[list[float]]:
+        """n slave (θ, θ̇, τ) rows → n command rows; advances every episode's state."""
+        s = np.asarray(slaves, dtype=np.float64)
+        if s.shape != (self._n, FULL_DIMS):
+            want = (self._n, FULL_DIMS)
+            raise PolicyError(f"slave states must have shape {want}, got {s.shape}")
+        if not np.isfinite(s).all():
+            bad = int(np.flatnonzero(~np.isfinite(s).all(axis=1))[0])
+            raise PolicyError(f"slave state of episode {bad} holds NaN or Inf")
+        x = input_from_state(self.method, s)
+        z = self.header.input_norm.normalize(x)
+        y_norm, self._state = step_rows(self.model, z, self._state, self.device)
+        y = self.header.target_norm.denormalize(y_norm)
+        if self.header.target == "residual":
+            y = y + residual_base(self.method, x)
+        command = np.zeros((self._n, FULL_DIMS), dtype=np.float64)
+        command[:, : y.shape[1]] = y
+        return command.tolist()
