@@ -5,7 +5,7 @@ SHELL := /bin/bash
 export CARGO_TERM_COLOR ?= never
 CARGO ?= cargo
 
-.PHONY: test demo experiment setup rust-toolchain build lint rust-test e2e-test bench clean
+.PHONY: test demo experiment setup rust-toolchain build policy-host lint rust-test e2e-test bench clean
 
 include mk/python.mk
 include mk/system.mk
@@ -18,38 +18,58 @@ rust-toolchain:
 
 setup: rust-toolchain venv
 
+# The model of the policy-step benchmark: paper-size (2×50), seeded random weights.
+BENCH_MODEL ?= out/bench/policy-model/model.json
+
 # Benchmarks only (cyclictest): `make bench` installs rt-tests, tests do not need it.
 
 build: setup
 	$(CARGO) build --all-targets --all-features
 
+# The policy host `bilate-policy-host` (policy_host/, torch embedded through PyO3): linked
+# against the venv's interpreter (rpath to its libpython, the venv as its default). Dev
+# profile: it reuses target/debug's iceoryx2 and policy artifacts. Not a default member, so
+# `build` does not make it.
+policy-host: setup
+	PYO3_PYTHON=$(abspath $(PY)) $(CARGO) build -p policy_host
+
 lint: setup
 	$(CARGO) fmt --all --check
 	$(CARGO) clippy --all-targets --all-features -- -D warnings
 	PYO3_PYTHON=$(abspath $(PY)) $(CARGO) clippy -p py_bridge --all-targets -- -D warnings
+	PYO3_PYTHON=$(abspath $(PY)) $(CARGO) clippy -p policy_host --all-targets -- -D warnings
 
 rust-test: build
 	$(CARGO) test --all-features
+	PYO3_PYTHON=$(abspath $(PY)) $(CARGO) test -p policy_host
 
 # Cross-crate, cross-language end-to-end tests (tests/e2e): the real bilated binary.
-e2e-test: build venv
+e2e-test: build venv policy-host
 	BILATED=$(CURDIR)/target/debug/bilated $(PY) -m pytest -q tests/e2e
 
 test: lint py-lint rust-test py-test e2e-test
 
-bench: setup system-deps
+# `bilate policy serve` (tests/test_serve.py) runs the Rust host.
+py-test: policy-host
+
+bench: setup system-deps $(BENCH_MODEL)
 	$(CARGO) bench -p bilateral --bench control_step
 	$(CARGO) bench -p sim_touch --bench trial
 	$(CARGO) bench -p recorder --bench record
 	bench/loop_jitter.sh 30 80
 	$(CARGO) bench -p daemon --bench roundtrip
+	PYO3_PYTHON=$(abspath $(PY)) $(CARGO) build --release -p policy_host
+	target/release/bilate-policy-host bench --model $(dir $(BENCH_MODEL)) --steps 2000
+
+$(BENCH_MODEL): bench/policy_model.py | venv
+	$(PY) bench/policy_model.py $(dir $(BENCH_MODEL))
 
 # The main job, small: `bilate experiment --quick` (protocols/quick.toml) — demonstrations
 # under 4ch and position-symmetric control, the three methods and their remedies trained,
 # evaluated on the paper's 12 conditions and held-out ones, replay diagnostics, report and
 # figures in out/experiment-quick; the Table III-shaped table is printed at the end. A second
 # run reuses every complete stage. The full protocol: `make experiment` (≤ 60 min).
-demo: build py-bridge
+demo: build py-bridge policy-host
 	$(VENV)/bin/bilate experiment --quick --out out/experiment-quick
 
 experiment: build py-bridge

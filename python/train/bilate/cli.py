@@ -178,11 +178,17 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_policy_serve(args: argparse.Namespace) -> int:
-    from bilate.serve import ServeConfig, main_json
+    from bilate.serve import ServeConfig, exec_rust_host, main_json
 
     config = ServeConfig(
-        model=args.model, prefix=args.prefix, backend=args.backend, max_frames=args.max_frames
+        model=args.model,
+        prefix=args.prefix,
+        backend=args.backend,
+        connect_timeout_s=args.connect_timeout_s,
+        max_frames=args.max_frames,
     )
+    if args.host == "rust":
+        exec_rust_host(config)  # does not return
     print(main_json(config))
     return EXIT_OK
 
@@ -197,12 +203,28 @@ def _add_policy(sub: argparse._SubParsersAction) -> None:
         help="answer bilated's state frames with a trained policy over shared memory",
         description="Subscribe to PREFIX/state, answer every frame on PREFIX/command with the "
         "policy's command (LSTM state carried, reset on a new episode). Runs until "
-        "SIGTERM/SIGINT (or --max-frames), then prints its counters as JSON.",
+        "SIGTERM/SIGINT (or --max-frames), then prints its counters as JSON. The host is "
+        "the Rust binary bilate-policy-host (make policy-host; torch embedded through PyO3), "
+        "which replaces this process; --host python runs the Python fallback instead.",
     )
     serve.add_argument("--model", required=True, type=Path, metavar="MODEL_DIR")
     serve.add_argument("--backend", default="torch", choices=["torch", "native"])
     serve.add_argument("--prefix", default="bilate/")
     serve.add_argument("--max-frames", type=int, default=0, metavar="N")
+    serve.add_argument(
+        "--connect-timeout-s",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="how long to wait for the daemon's services (default 10 s)",
+    )
+    serve.add_argument(
+        "--host",
+        default="rust",
+        choices=["rust", "python"],
+        help="rust: bilate-policy-host (default; $BILATE_POLICY_HOST, else target/*/, else "
+        "PATH); python: the Python host, the fallback without the Rust build",
+    )
     serve.set_defaults(func=_cmd_policy_serve)
 
 

@@ -3,15 +3,21 @@ answers each with a `command` frame from a trained policy. A process of its own,
 never block the daemon's 1 kHz loop; the daemon's watchdog holds the slave when answers
 stop. The LSTM state is carried across frames and reset when the episode changes.
 
-Backends: `torch` runs the exported model in torch (one thread) in this process; `native`
-runs the same files in the Rust LSTM of `crates/policy` through `bilate_sim`. Departure
-from DESIGN §5: the host is a Python process using the `iceoryx2` package, not torch
-embedded in a Rust host through PyO3 — the daemon meets it over shared memory either way.
+`bilate policy serve` runs the Rust host `bilate-policy-host` (crate `policy_host`, built by
+`make policy-host`): `exec_rust_host` replaces this process with it (same pid, same flags),
+torch embedded through PyO3 or the native Rust LSTM (DESIGN §5). `serve` below is the
+Python host, kept as the fallback without the Rust build (`bilate policy serve --host
+python`): the same protocol with the `iceoryx2` Python package.
+
+Backends: `torch` runs the exported model in torch (one thread); `native` runs the same files
+in the Rust LSTM of `crates/policy` (the Python host reaches it through `bilate_sim`).
 """
 
 from __future__ import annotations
 
 import json
+import os
+import shutil
 import signal
 import sys
 import time
@@ -48,6 +54,62 @@ class ServeConfig:
             raise ServeError(f"prefix must be non-empty without spaces, got '{self.prefix}'")
 
 
+HOST_BINARY = "bilate-policy-host"
+"""The Rust policy host's executable (crate `policy_host`)."""
+_REPO = Path(__file__).resolve().parents[3]
+
+
+def find_rust_host() -> Path:
+    """The Rust host: `$BILATE_POLICY_HOST`, else the newest of the repository's
+    `target/{debug,release}/bilate-policy-host`, else `bilate-policy-host` on PATH."""
+    env = os.environ.get("BILATE_POLICY_HOST")
+    if env:
+        path = Path(env)
+        if not (path.is_file() and os.access(path, os.X_OK)):
+            raise ServeError(
+                f"BILATE_POLICY_HOST={env} is not an executable file: run `make policy-host`"
+                " and point it at target/debug/bilate-policy-host, or use --host python"
+            )
+        return path
+    built = [_REPO / "target" / profile / HOST_BINARY for profile in ("debug", "release")]
+    built = [p for p in built if p.is_file() and os.access(p, os.X_OK)]
+    if built:
+        return max(built, key=lambda p: p.stat().st_mtime)
+    on_path = shutil.which(HOST_BINARY)
+    if on_path:
+        return Path(on_path)
+    raise ServeError(
+        f"{HOST_BINARY} not found (no $BILATE_POLICY_HOST, no {_REPO / 'target'}/*/{HOST_BINARY},"
+        " none on PATH): run `make policy-host`, or use --host python"
+    )
+
+
+def exec_rust_host(config: ServeConfig) -> None:
+    """Replaces this process with the Rust host serving `config` (never returns; same pid,
+    so signals sent to this process reach the host). The host imports torch and `bilate`
+    from this interpreter's venv (`--venv sys.prefix`)."""
+    host = find_rust_host()
+    argv = [
+        str(host),
+        "serve",
+        "--model",
+        str(config.model),
+        "--backend",
+        config.backend,
+        "--prefix",
+        config.prefix,
+        "--connect-timeout-s",
+        repr(float(config.connect_timeout_s)),
+        "--max-frames",
+        str(config.max_frames),
+    ]
+    if sys.prefix != sys.base_prefix:
+        argv += ["--venv", sys.prefix]
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execv(host, argv)
+
+
 def _open(iox2, node, name: str, payload: type, timeout_s: float):
     deadline = time.monotonic() + timeout_s
     while True:
@@ -61,7 +123,8 @@ def _open(iox2, node, name: str, payload: type, timeout_s: float):
 
 
 def serve(config: ServeConfig) -> dict:
-    """Answers state frames until stopped; returns counters."""
+    """The Python host (`--host python`): answers state frames until stopped; returns
+    counters."""
     import iceoryx2 as iox2
     import torch
 
