@@ -87,3 +87,131 @@ def test_a_failing_policy_raises_its_own_error():
 def test_check_scenario_resolves_defaults():
     text = bilate_sim.check_scenario(SALAD)
     assert "duration_s = 7.0" in text and json.dumps("salad1") in text
+
+
+class FollowPolicy:
+    """A policy whose command depends on the state it is fed: θ pulled a little ahead of the
+    slave along joint 1, with a recurrent term (a real feedback law, so any mix-up of states
+    between trials in a batch changes the trajectories)."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+        self.memory = 0.0
+
+    def reset(self) -> None:
+        self.calls = 0
+        self.memory = 0.0
+
+    def act(self, slave: list[float]) -> list[float]:
+        self.calls += 1
+        self.memory = 0.9 * self.memory + 0.1 * slave[3]
+        theta = [slave[0] + 0.02 + 0.01 * self.memory, slave[1], slave[2]]
+        return [*theta, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+
+class RowWise:
+    """A batch policy made of per-trial FollowPolicies (act_batch over all rows)."""
+
+    def __init__(self) -> None:
+        self.policies: list[FollowPolicy] = []
+        self.batches: list[int] = []
+
+    def reset(self, n: int) -> None:
+        self.policies = [FollowPolicy() for _ in range(n)]
+
+    def act_batch(self, slaves: list[list[float]]) -> list[list[float]]:
+        self.batches.append(len(slaves))
+        return [p.act(s) for p, s in zip(self.policies, slaves, strict=True)]
+
+
+def _short_scenario(tmp_path: Path) -> str:
+    """pasta, 3 s long: a batch whose trials end at different times."""
+    text = (SCENARIOS / "pasta.toml").read_text().replace("duration_s = 7.0", "duration_s = 3.0")
+    assert "duration_s = 3.0" in text
+    path = tmp_path / "pasta-short.toml"
+    path.write_text(text.replace('name = "pasta"', 'name = "pasta-short"', 1))
+    return str(path)
+
+
+def test_an_autonomous_batch_equals_its_trials_run_one_by_one(tmp_path: Path):
+    short = _short_scenario(tmp_path)
+    scenarios = [SALAD, short, str(SCENARIOS / "pingpong.toml"), SALAD]
+    seeds = [1, 2, 3, 4]
+    alone = [
+        bilate_sim.run_trial(sc, "autonomous", seed=s, policy=FollowPolicy())
+        for sc, s in zip(scenarios, seeds, strict=True)
+    ]
+    per_trial = [FollowPolicy() for _ in seeds]
+    listed = bilate_sim.run_batch(scenarios, "autonomous", seeds, policy=per_trial)
+    batched = RowWise()
+    one_call = bilate_sim.run_batch(scenarios, "autonomous", seeds, policy=batched, threads=1)
+    two_threads = bilate_sim.run_batch(scenarios, "autonomous", seeds, policy=RowWise(), threads=2)
+    assert [r["hash"] for r in listed] == [r["hash"] for r in alone]
+    assert one_call == listed == two_threads
+    assert len({r["hash"] for r in alone}) == 4
+    # 20 ms policy periods: 350 in 7 s, 150 in the 3 s trial; the batch is called 350 times
+    # with all 4 rows (the ended trial repeats its last state; its answers are ignored).
+    assert [p.calls for p in per_trial] == [350, 150, 350, 350]
+    assert batched.batches == [4] * 350
+    assert [r["samples"] for r in one_call] == [7000, 3000, 7000, 7000]
+
+
+def test_a_native_policy_batch_runs_in_rust_and_equals_single_trials(tmp_path: Path):
+    from test_export import make_model
+
+    make_model(tmp_path / "m", "sm-4ch", "residual", seed=2)
+    model = str(tmp_path / "m")
+    seeds = [5, 6, 7]
+    alone = [
+        bilate_sim.run_trial(SALAD, "autonomous", seed=s, policy=bilate_sim.NativePolicy(model))
+        for s in seeds
+    ]
+    batch = bilate_sim.run_batch(
+        SALAD, "autonomous", seeds, policy=[bilate_sim.NativePolicy(model) for _ in seeds]
+    )
+    assert [r["hash"] for r in batch] == [r["hash"] for r in alone]
+
+
+def test_an_autonomous_batch_records_every_trial(tmp_path: Path):
+    out = tmp_path / "rec"
+    out.mkdir()
+    res = bilate_sim.run_batch(SALAD, "autonomous", [8, 9], out_dir=str(out), policy=RowWise())
+    assert len(res) == 2
+    for seed in (8, 9):
+        with (out / f"salad1-{seed}.mcap").open("rb") as f:
+            counts: dict[str, int] = {}
+            for _, channel, _ in make_reader(f).iter_messages():
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        assert counts["/slave/joints"] == 7000
+
+
+def test_bad_batches_name_their_argument_and_leave_no_files(tmp_path: Path):
+    class Broken(RowWise):
+        def act_batch(self, slaves: list[list[float]]) -> list[list[float]]:
+            if len(self.batches) == 10:
+                raise ZeroDivisionError("inside the batch policy")
+            return super().act_batch(slaves)
+
+    class Short(RowWise):
+        def act_batch(self, slaves: list[list[float]]) -> list[list[float]]:
+            return super().act_batch(slaves)[:-1]
+
+    out = tmp_path / "rec"
+    out.mkdir()
+    with pytest.raises(ZeroDivisionError, match="inside the batch policy"):
+        bilate_sim.run_batch(SALAD, "autonomous", [1, 2], out_dir=str(out), policy=Broken())
+    assert list(out.iterdir()) == [], "a failed batch leaves no half-written recording"
+    with pytest.raises(ValueError, match="act_batch returned 1 commands for 2 trials"):
+        bilate_sim.run_batch(SALAD, "autonomous", [1, 2], policy=Short())
+    with pytest.raises(ValueError, match="policy: 1 policies for 2 trials"):
+        bilate_sim.run_batch(SALAD, "autonomous", [1, 2], policy=[FollowPolicy()])
+    with pytest.raises(ValueError, match="scenario: 2 scenario files for 3 seeds"):
+        bilate_sim.run_batch([SALAD, SALAD], "autonomous", [1, 2, 3], policy=RowWise())
+    with pytest.raises(ValueError, match="policy is required"):
+        bilate_sim.run_batch(SALAD, "autonomous", [1])
+    with pytest.raises(ValueError, match="only used with"):
+        bilate_sim.run_batch(SALAD, "teleop-4ch", [1], policy=RowWise())
+    with pytest.raises(ValueError, match=r"policy\[1\] has no act"):
+        bilate_sim.run_batch(SALAD, "autonomous", [1, 2], policy=[FollowPolicy(), object()])
+    with pytest.raises(ValueError, match="drive"):
+        bilate_sim.run_batch(SALAD, "fly", [1])

@@ -48,6 +48,17 @@ def test_eval_runs_the_paper_conditions_and_writes_60_verdicts(tiny_model: Path,
     assert [r["verdicts"][0]["hash"] for r in again["rows"]] == first, "same seed, same runs"
 
 
+def test_eval_verdicts_do_not_depend_on_the_batch(tiny_model: Path, tmp_path: Path):
+    """60 trials in one batched call, or in batches of 7 (the last one 4): the same runs."""
+    whole = evaluate(EvalConfig(model=tiny_model, out=tmp_path / "a", batch=60), progress=False)
+    split = evaluate(EvalConfig(model=tiny_model, out=tmp_path / "b", batch=7), progress=False)
+    assert [v for r in split["rows"] for v in r["verdicts"]] == [
+        v for r in whole["rows"] for v in r["verdicts"]
+    ]
+    with pytest.raises(EvalError, match="batch must be at least 1"):
+        EvalConfig(model=tiny_model, out=tmp_path, batch=0)
+
+
 def test_bad_eval_input_is_one_line_and_exit_2(tmp_path: Path):
     with pytest.raises(EvalError, match="not found"):
         EvalConfig(model=tmp_path, out=tmp_path, conditions="nope.toml").condition_list()

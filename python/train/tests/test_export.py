@@ -26,12 +26,16 @@ from bilate.models import LstmModel, ModelConfig
 
 
 def make_model(
-    folder: Path, method: str = "sm-4ch", target: str = "absolute", seed: int = 0
+    folder: Path,
+    method: str = "sm-4ch",
+    target: str = "absolute",
+    seed: int = 0,
+    hidden_size: int = 8,
 ) -> LstmModel:
-    """Export a random small model; returns the in-memory network."""
+    """Export a random model (small by default); returns the in-memory network."""
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    config = ModelConfig.for_method(method, hidden_size=8)
+    config = ModelConfig.for_method(method, hidden_size=hidden_size)
     model = LstmModel(config).eval()
     dims = config.input_dim
     header = ModelHeader(

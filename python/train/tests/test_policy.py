@@ -11,7 +11,8 @@ import torch
 from test_export import make_model
 
 from bilate.dataset import residual_base
-from bilate.policy import Policy, PolicyError
+from bilate.export import load_model
+from bilate.policy import BatchPolicy, Policy, PolicyError
 
 
 def sequence_reference(policy: Policy, slave: np.ndarray) -> np.ndarray:
@@ -81,3 +82,35 @@ def test_bad_states_are_refused_and_leave_the_state(tmp_path: Path) -> None:
     with pytest.raises(PolicyError, match="NaN"):
         policy.act(bad)
     np.testing.assert_array_equal(policy.act(x), twin.act(x))
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 60])
+def test_a_batch_computes_every_episode_as_a_policy_alone_bit_for_bit(
+    tmp_path: Path, n: int
+) -> None:
+    """BatchPolicy row i = Policy episode i, exactly (not to rounding), for any batch size:
+    a trial's result cannot depend on what runs beside it (`bilate.policy.ROW_STRIDE`)."""
+    make_model(tmp_path / "m", "sm-4ch", "residual", seed=5, hidden_size=50)  # paper size
+    loaded = load_model(tmp_path / "m")
+    batch = BatchPolicy(loaded)
+    batch.reset(n)
+    alone = [Policy(loaded) for _ in range(n)]
+    slaves = np.random.default_rng(6).normal(scale=0.5, size=(40, n, 9))
+    for rows in slaves:
+        got = np.asarray(batch.act_batch(rows.tolist()))
+        want = np.stack([p.act(r) for p, r in zip(alone, rows, strict=True)])
+        np.testing.assert_array_equal(got, want)
+
+
+def test_a_batch_refuses_wrong_shapes_and_nan(tmp_path: Path) -> None:
+    make_model(tmp_path / "m")
+    batch = BatchPolicy(load_model(tmp_path / "m"))
+    with pytest.raises(PolicyError, match="at least one"):
+        batch.reset(0)
+    batch.reset(3)
+    with pytest.raises(PolicyError, match=r"shape \(3, 9\)"):
+        batch.act_batch(np.zeros((2, 9)))
+    bad = np.zeros((3, 9))
+    bad[2, 4] = np.inf
+    with pytest.raises(PolicyError, match="episode 2"):
+        batch.act_batch(bad)
