@@ -62,11 +62,14 @@ pub fn load(
 ) -> Result<Box<dyn Backend>, LoadError> {
     Ok(match kind {
         BackendKind::Native => Box::new(NativeBackend::load(model)?),
-        BackendKind::Torch => {
-            // The folder's files, checked without Python first: the common mistakes (no such
-            // folder, no model.json, bad JSON) get the same message on both backends.
-            policy::ModelHeader::read(model)?;
-            Box::new(TorchBackend::load(model, venv)?)
-        }
+        BackendKind::Torch => Box::new(load_torch(model, venv)?),
     })
+}
+
+/// The torch backend itself (for what only it offers, `TorchBackend::time_in_python`).
+pub fn load_torch(model: &Path, venv: Option<&Path>) -> Result<TorchBackend, LoadError> {
+    // The folder's files, checked without Python first: the common mistakes (no such folder,
+    // no model.json, bad JSON) get the same message on both backends.
+    policy::ModelHeader::read(model)?;
+    Ok(TorchBackend::load(model, venv)?)
 }

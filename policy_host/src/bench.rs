@@ -4,7 +4,8 @@
 //! model's input normalisation range, `policy::synthetic::SplitMix64` with a fixed seed) and
 //! times `act` on torch, then on native, interleaved so both see the same machine load.
 //! The torch time includes everything one serve step costs: attaching to the interpreter,
-//! the Python call and the conversions.
+//! the Python call and the conversions; then the same steps run again with `Policy.act`
+//! timed inside Python, which is the torch step alone (the difference: the PyO3 boundary).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -47,8 +48,10 @@ pub struct BenchReport {
     pub method: String,
     /// Timed steps per backend.
     pub steps: usize,
-    /// torch via PyO3.
+    /// torch via PyO3: one step as the serve loop makes it (attach, call, conversions).
     pub torch: Summary,
+    /// `Policy.act` alone, timed inside the embedded Python (same inputs, after a reset).
+    pub torch_in_python: Summary,
     /// native Rust.
     pub native: Summary,
     /// Largest |torch − native| over every command entry of every timed step.
@@ -58,7 +61,7 @@ pub struct BenchReport {
 /// Runs the benchmark.
 pub fn bench(config: &BenchConfig) -> Result<BenchReport, BenchError> {
     let venv = config.venv.as_deref();
-    let mut torch = backend::load(BackendKind::Torch, &config.model, venv)?;
+    let mut torch = backend::load_torch(&config.model, venv)?;
     let mut native = backend::load(BackendKind::Native, &config.model, venv)?;
     let inputs = inputs(&config.model, config.warmup + config.steps, config.seed)
         .map_err(LoadError::from)?;
@@ -72,7 +75,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, BenchError> {
     let (mut t_ns, mut n_ns) = (Vec::with_capacity(timed.len()), Vec::with_capacity(timed.len()));
     let mut max_abs_diff = 0.0f64;
     for x in timed {
-        let (a, ta) = timed_act(torch.as_mut(), x)?;
+        let (a, ta) = timed_act(&mut torch, x)?;
         let (b, tb) = timed_act(native.as_mut(), x)?;
         t_ns.push(ta);
         n_ns.push(tb);
@@ -80,10 +83,14 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, BenchError> {
             max_abs_diff = max_abs_diff.max((p - q).abs());
         }
     }
+    // The same steps again, timed inside Python: what the PyO3 boundary adds.
+    torch.reset()?;
+    let mut in_python = torch.time_in_python(timed)?;
     Ok(BenchReport {
         method: torch.method().to_owned(),
         steps: timed.len(),
         torch: summarize(&mut t_ns),
+        torch_in_python: summarize(&mut in_python),
         native: summarize(&mut n_ns),
         max_abs_diff,
     })

@@ -126,7 +126,7 @@ fn main() -> ExitCode {
                             )
                         };
                         println!(
-                            "policy step, {} model, {} steps each (interleaved, same inputs) [µs]",
+                            "policy step, {} model, {} steps each (torch and native interleaved, same inputs) [µs]",
                             report.method, report.steps
                         );
                         println!(
@@ -134,6 +134,7 @@ fn main() -> ExitCode {
                             "backend", "p50", "p99", "max", "mean"
                         );
                         row("torch via PyO3", &report.torch);
+                        row("  Policy.act", &report.torch_in_python);
                         row("native Rust", &report.native);
                         println!(
                             "max |torch - native| over all commands: {:.3e}",

@@ -12,6 +12,8 @@ use crate::embed::{self, EmbedError, PyException};
 /// tuple of 9 floats and returns a list of 9 (the conversion numpy ↔ Python floats stays
 /// in Python, where it is cheapest).
 const HELPER: &std::ffi::CStr = c"
+import time
+
 import numpy as np
 import torch
 from bilate.policy import Policy
@@ -26,7 +28,16 @@ def load(folder):
     def act(xs):
         return policy.act(asarray(xs, dtype=f64)).tolist()
 
-    return policy.method, act, policy.reset
+    def time_act(xss):
+        out, clock = [], time.perf_counter_ns
+        for xs in xss:
+            x = asarray(xs, dtype=f64)
+            start = clock()
+            policy.act(x)
+            out.append(clock() - start)
+        return out
+
+    return policy.method, act, policy.reset, time_act
 ";
 
 /// Why the torch backend could not load a model.
@@ -69,6 +80,7 @@ pub struct TorchBackend {
     method: String,
     act: Py<PyAny>,
     reset: Py<PyAny>,
+    time_act: Py<PyAny>,
 }
 
 impl TorchBackend {
@@ -86,13 +98,27 @@ impl TorchBackend {
             let loaded = helper
                 .getattr("load")
                 .and_then(|f| f.call1((model.to_string_lossy().as_ref(),)))
-                .and_then(|r| r.extract::<(String, Py<PyAny>, Py<PyAny>)>())
+                .and_then(|r| r.extract::<(String, Py<PyAny>, Py<PyAny>, Py<PyAny>)>())
                 .map_err(|e| TorchError::Load {
                     model: model.to_owned(),
                     exception: PyException::new(py, &e),
                 })?;
-            let (method, act, reset) = loaded;
-            Ok(Self { method, act, reset })
+            let (method, act, reset, time_act) = loaded;
+            Ok(Self { method, act, reset, time_act })
+        })
+    }
+}
+
+impl TorchBackend {
+    /// `Policy.act` on each of `inputs`, timed inside Python (`time.perf_counter_ns` around
+    /// the call alone) [ns]: the torch step without the PyO3 boundary. Advances the state.
+    pub fn time_in_python(&mut self, inputs: &[[f64; DIMS]]) -> Result<Vec<u64>, StepError> {
+        Python::attach(|py| {
+            let run = || -> PyResult<Vec<u64>> {
+                let out = self.time_act.call1(py, (inputs.to_vec(),))?;
+                out.extract::<Vec<u64>>(py)
+            };
+            run().map_err(|e| StepError(PyException::new(py, &e)))
         })
     }
 }
