@@ -1,7 +1,8 @@
 """The Rust policy host `bilate-policy-host` (policy_host/): torch embedded through PyO3
 computes what `bilate.policy.Policy` computes, across an episode reset; it finds libpython
-and the venv without any environment; it serves the daemon and stops on SIGTERM with its
-counters; bad input is one line and exit code 2, before it connects."""
+and the venv without any environment; it serves the daemon, answers only the newest of
+queued frames, and stops on SIGTERM with its counters; bad input is one line and exit code
+2, before it connects."""
 
 from __future__ import annotations
 
@@ -140,7 +141,13 @@ def test_the_rust_host_serves_the_daemon_and_stops_on_sigterm_with_its_counters(
     try:
         # `bilate policy serve` replaced itself with the Rust binary (same pid).
         assert Path(f"/proc/{served.pid}/exe").resolve().name == "bilate-policy-host"
-        time.sleep(3.0)
+        time.sleep(2.0)
+        # Frozen for 150 ms (7 policy periods): the frames queued meanwhile are stale, only
+        # the newest is answered when it runs again.
+        served.send_signal(signal.SIGSTOP)
+        time.sleep(0.15)
+        served.send_signal(signal.SIGCONT)
+        time.sleep(1.0)
         served.send_signal(signal.SIGTERM)
         out, err = served.communicate(timeout=30)
     finally:
@@ -151,6 +158,7 @@ def test_the_rust_host_serves_the_daemon_and_stops_on_sigterm_with_its_counters(
     assert counters["method"] == "sm-4ch" and counters["backend"] == "torch"
     assert counters["answered"] > 50 and counters["episodes"] >= 1
     assert counters["worst_step_ms"] > 0 and counters["p50_step_us"] > 0
+    assert counters["stale_dropped"] >= 1 and counters["unanswered"] == 0
     assert "Traceback" not in err
     status = finish_daemon(daemon)
     assert status["status"]["commands_accepted"] > 50

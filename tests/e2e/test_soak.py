@@ -4,8 +4,8 @@ runs 600). Asserted:
 
 - zero lost samples: the MCAP holds one sample per 1 ms period on the 1 kHz channels, as
   many as the loop ran iterations, and the recorder dropped nothing;
-- unanswered state frames, from the host's first answer on, at most 0.5 % (a Python host on
-  a shared 2-core machine can stall past the daemon's 80 ms state buffer; the number is
+- unanswered state frames, from the host's first answer on, at most 0.5 % (a host stepping
+  torch on a shared 2-core machine can stall past the daemon's 80 ms state buffer; the number is
   printed — it is 0 on a quiet machine);
 - memory flat: the daemon's resident set grows by less than 1 MB between 10 s in (everything
   allocated at start-up is there by then) and the end;
