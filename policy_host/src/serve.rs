@@ -109,7 +109,8 @@ struct Ports {
     _node: Node<ipc::Service>,
 }
 
-fn connect(prefix: &str, timeout: Duration) -> Result<Ports, ServeError> {
+/// The ports, or `None` when SIGTERM/SIGINT came while waiting for the daemon.
+fn connect(prefix: &str, timeout: Duration) -> Result<Option<Ports>, ServeError> {
     set_log_level_from_env_or(LogLevel::Error);
     let name = format!("bilate-policy-host-{}", std::process::id());
     let node_name = NodeName::new(&name).map_err(|e| ipc_err("use the node name")(&e))?;
@@ -120,12 +121,15 @@ fn connect(prefix: &str, timeout: Duration) -> Result<Ports, ServeError> {
         .map_err(|e| ipc_err("create a node")(&e))?;
     let start = Instant::now();
     let wait = |service: &str| {
-        if start.elapsed() >= timeout || signals::stop_requested() {
-            Err(ServeError::NotRunning {
+        if signals::stop_requested() {
+            return Err(None);
+        }
+        if start.elapsed() >= timeout {
+            Err(Some(ServeError::NotRunning {
                 service: service.to_owned(),
                 prefix: prefix.to_owned(),
                 timeout_s: timeout.as_secs_f64(),
-            })
+            }))
         } else {
             std::thread::sleep(Duration::from_millis(20));
             Ok(())
@@ -142,7 +146,11 @@ fn connect(prefix: &str, timeout: Duration) -> Result<Ports, ServeError> {
             .open()
         {
             Ok(s) => break s,
-            Err(_) => wait(&state_name)?,
+            Err(_) => match wait(&state_name) {
+                Ok(()) => {}
+                Err(None) => return Ok(None),
+                Err(Some(e)) => return Err(e),
+            },
         }
     };
     let command = loop {
@@ -152,7 +160,11 @@ fn connect(prefix: &str, timeout: Duration) -> Result<Ports, ServeError> {
             .open()
         {
             Ok(s) => break s,
-            Err(_) => wait(&command_name)?,
+            Err(_) => match wait(&command_name) {
+                Ok(()) => {}
+                Err(None) => return Ok(None),
+                Err(Some(e)) => return Err(e),
+            },
         }
     };
     let subscriber = state
@@ -163,19 +175,20 @@ fn connect(prefix: &str, timeout: Duration) -> Result<Ports, ServeError> {
         .publisher_builder()
         .create()
         .map_err(|e| ipc_err(format!("create the publisher of {command_name}"))(&e))?;
-    Ok(Ports { subscriber, publisher, _node: node })
+    Ok(Some(Ports { subscriber, publisher, _node: node }))
 }
 
 /// Loads the model, connects, calls `ready(method)` and answers frames until SIGTERM/SIGINT
-/// (`crate::signals`, installed here) or `max_frames`; returns the counters.
+/// (`crate::signals`, installed here) or `max_frames`; returns the counters (all zero when
+/// stopped while waiting for the daemon).
 pub fn serve(config: &ServeConfig, ready: impl FnOnce(&str)) -> Result<ServeReport, ServeError> {
     if config.prefix.is_empty() || config.prefix.chars().any(char::is_whitespace) {
         return Err(ServeError::BadPrefix(config.prefix.clone()));
     }
-    let mut policy = backend::load(config.backend, &config.model, config.venv.as_deref())?;
     signals::install();
+    let mut policy = backend::load(config.backend, &config.model, config.venv.as_deref())?;
+    signals::install(); // again, in case an imported package replaced the handlers
     let ports = connect(&config.prefix, config.connect_timeout)?;
-    ready(policy.method());
     let mut report = ServeReport {
         answered: 0,
         episodes: 0,
@@ -188,6 +201,10 @@ pub fn serve(config: &ServeConfig, ready: impl FnOnce(&str)) -> Result<ServeRepo
         unanswered: 0,
         send_failed: 0,
     };
+    let Some(ports) = ports else {
+        return Ok(report); // stopped before the daemon appeared: nothing answered
+    };
+    ready(policy.method());
     let mut steps = Histogram::default();
     let mut episode = None;
     let mut first_error = true;
