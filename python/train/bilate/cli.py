@@ -146,6 +146,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         seed=args.seed,
         backend=args.backend,
         timing=args.timing,
+        batch=args.batch,
     )
     results = evaluate(config, progress=not args.no_progress)
     sys.stdout.write(markdown_table(results))
@@ -172,6 +173,14 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
         choices=["zoh", "interp", "interleaved"],
         help="zoh: the paper's 20 ms hold (default); interp: interpolated; interleaved: a new "
         "prediction every 1 ms from 20 phase-shifted LSTM states (beyond the paper)",
+    )
+    ev.add_argument(
+        "--batch",
+        type=int,
+        default=60,
+        metavar="N",
+        help="trials stepped together, one batched policy call per 20 ms (results do not "
+        "depend on it)",
     )
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     ev.set_defaults(func=_cmd_eval)
