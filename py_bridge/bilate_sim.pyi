@@ -39,7 +39,7 @@ def run_trial(
     beta: float = 0.5,
 ) -> TrialResult: ...
 def run_batch(
-    scenario: str | Sequence[str],
+    scenario: str | PathLike[str] | Sequence[str | PathLike[str]],
     drive: str,
     seeds: Sequence[int],
     out_dir: str | PathLike[str] | None = None,

@@ -207,11 +207,11 @@ fn drive_spec(drive: &str, method: Method, timing: PolicyTiming, beta: f64) -> P
 
 /// The scenario of every trial: one file for all, or one per seed.
 fn scenarios(scenario: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<Scenario>> {
-    if let Ok(one) = scenario.extract::<String>() {
-        let sc = load_scenario(&one)?;
+    if let Ok(one) = scenario.extract::<PathBuf>() {
+        let sc = load_scenario(&one.to_string_lossy())?;
         return Ok(vec![sc; n]);
     }
-    let many: Vec<String> = scenario.extract().map_err(|_| {
+    let many: Vec<PathBuf> = scenario.extract().map_err(|_| {
         PyValueError::new_err("scenario must be a path or a sequence of paths (one per seed)")
     })?;
     if many.len() != n {
@@ -220,7 +220,7 @@ fn scenarios(scenario: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<Scenario>> {
             many.len()
         )));
     }
-    many.iter().map(|p| load_scenario(p)).collect()
+    many.iter().map(|p| load_scenario(&p.to_string_lossy())).collect()
 }
 
 /// Runs `len(seeds)` trials stepped together and returns their verdicts in seed order.
@@ -263,6 +263,9 @@ pub(crate) fn run_batch<'py>(
             return Err(PyValueError::new_err(format!("policy is required with drive='{drive}'")));
         }
         _ => {}
+    }
+    if n == 0 {
+        return Ok(Vec::new());
     }
     let dims = method.dims();
     let mut who = answerer(py, policy, n, dims)?;

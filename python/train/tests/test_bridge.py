@@ -215,3 +215,11 @@ def test_bad_batches_name_their_argument_and_leave_no_files(tmp_path: Path):
         bilate_sim.run_batch(SALAD, "autonomous", [1, 2], policy=[FollowPolicy(), object()])
     with pytest.raises(ValueError, match="drive"):
         bilate_sim.run_batch(SALAD, "fly", [1])
+
+
+def test_a_batch_takes_paths_and_an_empty_batch_is_empty():
+    r = bilate_sim.run_batch(SCENARIOS / "salad1.toml", "hold", [1])
+    assert r[0]["samples"] == 7000
+    both = bilate_sim.run_batch([SCENARIOS / "salad1.toml", SALAD], "hold", [1, 1])
+    assert both[0] == both[1] == r[0]
+    assert bilate_sim.run_batch(SALAD, "autonomous", [], policy=RowWise()) == []
