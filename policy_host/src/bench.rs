@@ -117,3 +117,27 @@ fn inputs(model: &Path, n: usize, seed: u64) -> Result<Vec<[f64; DIMS]>, policy:
         })
         .collect())
 }
+
+/// The human-readable table (`bench` without `--json`).
+impl std::fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "policy step, {} model, {} steps each (torch and native interleaved, same inputs) [µs]",
+            self.method, self.steps
+        )?;
+        writeln!(f, "{:<16} {:>10} {:>10} {:>10} {:>10}", "backend", "p50", "p99", "max", "mean")?;
+        for (name, s) in [
+            ("torch via PyO3", &self.torch),
+            ("  Policy.act", &self.torch_in_python),
+            ("native Rust", &self.native),
+        ] {
+            writeln!(
+                f,
+                "{name:<16} {:>10.2} {:>10.2} {:>10.2} {:>10.2}",
+                s.p50_us, s.p99_us, s.max_us, s.mean_us
+            )?;
+        }
+        writeln!(f, "max |torch - native| over all commands: {:.3e}", self.max_abs_diff)
+    }
+}

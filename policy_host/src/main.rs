@@ -119,27 +119,7 @@ fn main() -> ExitCode {
             match bench(&config) {
                 Ok(report) => {
                     if !json {
-                        let row = |name: &str, s: &policy_host::stats::Summary| {
-                            println!(
-                                "{name:<16} {:>10.2} {:>10.2} {:>10.2} {:>10.2}",
-                                s.p50_us, s.p99_us, s.max_us, s.mean_us
-                            )
-                        };
-                        println!(
-                            "policy step, {} model, {} steps each (torch and native interleaved, same inputs) [µs]",
-                            report.method, report.steps
-                        );
-                        println!(
-                            "{:<16} {:>10} {:>10} {:>10} {:>10}",
-                            "backend", "p50", "p99", "max", "mean"
-                        );
-                        row("torch via PyO3", &report.torch);
-                        row("  Policy.act", &report.torch_in_python);
-                        row("native Rust", &report.native);
-                        println!(
-                            "max |torch - native| over all commands: {:.3e}",
-                            report.max_abs_diff
-                        );
+                        print!("{report}");
                     }
                     print_json(&report)
                 }
