@@ -47,11 +47,12 @@ def step_rows(
     """One LSTM step of n episodes: normalised inputs z [n, D] → (outputs [n, O] float64,
     new state), episode i on row `ROW_STRIDE * i` (the zero rows between are dropped)."""
     n = z.shape[0]
+    rows = np.zeros((ROW_STRIDE * n, 1, z.shape[1]), dtype=np.float32)  # [rows, T = 1, D]
+    rows[::ROW_STRIDE, 0] = z
     with torch.inference_mode():
-        zt = torch.zeros((ROW_STRIDE * n, z.shape[1]), dtype=torch.float32, device=device)
-        zt[::ROW_STRIDE] = torch.as_tensor(z, dtype=torch.float32, device=device)
-        out, state = model.step(zt, state)
-        return out[::ROW_STRIDE].to("cpu", torch.float64).numpy(), state
+        hidden, state = model.lstm(torch.from_numpy(rows).to(device), state)
+        out = model.head(hidden)[::ROW_STRIDE, 0]
+        return out.to("cpu", torch.float64).numpy(), state
 
 
 class PolicyError(ValueError):
