@@ -14,7 +14,7 @@ SOAK_FIGURES := out/soak.json
 
 .PHONY: soak fuzz
 
-soak: build venv py-bridge
+soak: build venv py-bridge policy-host
 	@mkdir -p $(dir $(SOAK_FIGURES))
 	BILATED=$(or $(CARGO_TARGET_DIR),$(CURDIR)/target)/debug/bilated BILATE_SOAK_S=$(SOAK_S) \
 	    BILATE_SOAK_FIGURES=$(CURDIR)/$(SOAK_FIGURES) \
