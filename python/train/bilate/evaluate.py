@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import json
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from bilate.collect import default_scenarios
-from bilate.timing import TIMINGS, adapter
+from bilate.timing import TIMINGS, adapter, periods
 
 BACKENDS: tuple[str, ...] = ("torch", "native")
 
@@ -94,24 +95,24 @@ def policy_factory(model: Path, backend: str):
     return lambda: Policy(loaded)
 
 
-def batch_policy(model: Path, backend: str, timing: str, n: int):
-    """What `bilate_sim.run_batch` steps n trials with, and its (period_s, latency_s).
+def batch_policy(model: Path, backend: str, timing: str) -> Callable[[int], object]:
+    """A function giving what `bilate_sim.run_batch` steps n trials with (model loaded once).
 
     The paper's timing on torch: one `BatchPolicy` (a batched LSTM call per 20 ms for all n
-    trials). Otherwise one policy per trial: `NativePolicy` objects (stepped in Rust) or the
-    timing adapters of `bilate.timing` around fresh policies.
+    trials; `run_batch` resets it to n episodes). Otherwise one policy per trial:
+    `NativePolicy` objects (stepped in Rust) or the timing adapters of `bilate.timing` around
+    fresh policies.
     """
-    make = policy_factory(model, backend)
-    probe = adapter(timing, make)
-    period = (probe.period_s, probe.latency_s)
     if timing == "zoh" and backend == "torch":
         from bilate.export import load_model
         from bilate.policy import BatchPolicy
 
-        return BatchPolicy(load_model(model)), period
+        batch = BatchPolicy(load_model(model))
+        return lambda n: batch
+    make = policy_factory(model, backend)
     if timing == "zoh":
-        return [make() for _ in range(n)], period
-    return [probe] + [adapter(timing, make) for _ in range(n - 1)], period
+        return lambda n: [make() for _ in range(n)]
+    return lambda n: [adapter(timing, make) for _ in range(n)]
 
 
 def evaluate(config: EvalConfig, progress: bool = True) -> dict:
@@ -132,16 +133,15 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
     ]
     bar = tqdm(total=len(trials), desc=f"eval {method}", unit="trial", disable=not progress)
     verdicts: list[list[dict]] = [[] for _ in conditions]
+    policies_for = batch_policy(config.model, config.backend, config.timing)
+    period_s, latency_s = periods(config.timing)
     for start in range(0, len(trials), config.batch):
         chunk = trials[start : start + config.batch]
-        policy, (period_s, latency_s) = batch_policy(
-            config.model, config.backend, config.timing, len(chunk)
-        )
         results = bilate_sim.run_batch(
             [path for _, path, _ in chunk],
             "autonomous",
             [seed for _, _, seed in chunk],
-            policy=policy,
+            policy=policies_for(len(chunk)),
             law=method,
             period_s=period_s,
             latency_s=latency_s,

@@ -112,6 +112,14 @@ class InterleavedAdapter:
         return _floats(policy.act(slave))
 
 
+def periods(timing: str) -> tuple[float, float]:
+    """(period_s, latency_s) that `bilate_sim` runs the adapter of `timing` with."""
+    kinds = {"zoh": ZohAdapter, "interp": InterpAdapter, "interleaved": InterleavedAdapter}
+    if timing not in kinds:
+        raise ValueError(f"unknown timing '{timing}' (expected one of {', '.join(TIMINGS)})")
+    return kinds[timing].period_s, kinds[timing].latency_s
+
+
 def adapter(timing: str, make_policy: Callable[[], StepPolicy]) -> Any:
     """The adapter of `timing` over a fresh policy (or 20, for interleaved)."""
     if timing == "zoh":
