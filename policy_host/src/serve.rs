@@ -9,13 +9,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use bilateral::{CommandFrame, StateFrame};
-use iceoryx2::node::Node;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::{
-    LogLevel, NodeBuilder, NodeName, ServiceName, SignalHandlingMode, ipc,
-    set_log_level_from_env_or,
-};
+use daemon::ipc::{PolicyClient, PolicyClientError};
 use serde::Serialize;
 
 use crate::backend::{self, Backend, BackendKind, DIMS, LoadError};
@@ -50,31 +44,9 @@ pub enum ServeError {
     /// The model could not be loaded.
     #[error(transparent)]
     Load(#[from] LoadError),
-    /// The daemon's service did not appear in time.
-    #[error(
-        "service {service} not found within {timeout_s} s: is bilated running with ipc.prefix = {prefix:?}?"
-    )]
-    NotRunning {
-        /// The service waited for.
-        service: String,
-        /// Its prefix.
-        prefix: String,
-        /// The timeout [s].
-        timeout_s: f64,
-    },
-    /// iceoryx2 refused a node, service name or port.
-    #[error("iceoryx2: cannot {what}: {detail}")]
-    Ipc {
-        /// What was being done.
-        what: String,
-        /// iceoryx2's error.
-        detail: String,
-    },
-}
-
-fn ipc_err(what: impl Into<String>) -> impl FnOnce(&dyn std::fmt::Debug) -> ServeError {
-    let what = what.into();
-    move |e| ServeError::Ipc { what, detail: format!("{e:?}") }
+    /// The daemon's services could not be opened (not running, or iceoryx2 refused).
+    #[error(transparent)]
+    Connect(PolicyClientError),
 }
 
 /// The counters printed as JSON when the host stops (the keys the Python host printed, and
@@ -103,79 +75,14 @@ pub struct ServeReport {
     pub send_failed: u64,
 }
 
-struct Ports {
-    subscriber: Subscriber<ipc::Service, StateFrame, ()>,
-    publisher: Publisher<ipc::Service, CommandFrame, ()>,
-    _node: Node<ipc::Service>,
-}
-
-/// The ports, or `None` when SIGTERM/SIGINT came while waiting for the daemon.
-fn connect(prefix: &str, timeout: Duration) -> Result<Option<Ports>, ServeError> {
-    set_log_level_from_env_or(LogLevel::Error);
-    let name = format!("bilate-policy-host-{}", std::process::id());
-    let node_name = NodeName::new(&name).map_err(|e| ipc_err("use the node name")(&e))?;
-    let node = NodeBuilder::new()
-        .name(&node_name)
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(|e| ipc_err("create a node")(&e))?;
-    let start = Instant::now();
-    let wait = |service: &str| {
-        if signals::stop_requested() {
-            return Err(None);
-        }
-        if start.elapsed() >= timeout {
-            Err(Some(ServeError::NotRunning {
-                service: service.to_owned(),
-                prefix: prefix.to_owned(),
-                timeout_s: timeout.as_secs_f64(),
-            }))
-        } else {
-            std::thread::sleep(Duration::from_millis(20));
-            Ok(())
-        }
-    };
-    let service_name = |name: &str| {
-        ServiceName::new(name).map_err(|e| ipc_err(format!("use service name {name:?}"))(&e))
-    };
-    let (state_name, command_name) = (format!("{prefix}state"), format!("{prefix}command"));
-    let state = loop {
-        match node
-            .service_builder(&service_name(&state_name)?)
-            .publish_subscribe::<StateFrame>()
-            .open()
-        {
-            Ok(s) => break s,
-            Err(_) => match wait(&state_name) {
-                Ok(()) => {}
-                Err(None) => return Ok(None),
-                Err(Some(e)) => return Err(e),
-            },
-        }
-    };
-    let command = loop {
-        match node
-            .service_builder(&service_name(&command_name)?)
-            .publish_subscribe::<CommandFrame>()
-            .open()
-        {
-            Ok(s) => break s,
-            Err(_) => match wait(&command_name) {
-                Ok(()) => {}
-                Err(None) => return Ok(None),
-                Err(Some(e)) => return Err(e),
-            },
-        }
-    };
-    let subscriber = state
-        .subscriber_builder()
-        .create()
-        .map_err(|e| ipc_err(format!("create the subscriber of {state_name}"))(&e))?;
-    let publisher = command
-        .publisher_builder()
-        .create()
-        .map_err(|e| ipc_err(format!("create the publisher of {command_name}"))(&e))?;
-    Ok(Some(Ports { subscriber, publisher, _node: node }))
+/// The daemon's services, or `None` when SIGTERM/SIGINT came while waiting for them.
+fn connect(prefix: &str, timeout: Duration) -> Result<Option<PolicyClient>, ServeError> {
+    let node = format!("bilate-policy-host-{}", std::process::id());
+    match PolicyClient::open_as(&node, prefix, timeout, signals::stop_requested) {
+        Ok(client) => Ok(Some(client)),
+        Err(PolicyClientError::Stopped(_)) => Ok(None),
+        Err(e) => Err(ServeError::Connect(e)),
+    }
 }
 
 /// Loads the model, connects, calls `ready(method)` and answers frames until SIGTERM/SIGINT
@@ -188,7 +95,7 @@ pub fn serve(config: &ServeConfig, ready: impl FnOnce(&str)) -> Result<ServeRepo
     signals::install();
     let mut policy = backend::load(config.backend, &config.model, config.venv.as_deref())?;
     signals::install(); // again, in case an imported package replaced the handlers
-    let ports = connect(&config.prefix, config.connect_timeout)?;
+    let client = connect(&config.prefix, config.connect_timeout)?;
     let mut report = ServeReport {
         answered: 0,
         episodes: 0,
@@ -201,7 +108,7 @@ pub fn serve(config: &ServeConfig, ready: impl FnOnce(&str)) -> Result<ServeRepo
         unanswered: 0,
         send_failed: 0,
     };
-    let Some(ports) = ports else {
+    let Some(client) = client else {
         return Ok(report); // stopped before the daemon appeared: nothing answered
     };
     ready(policy.method());
@@ -211,15 +118,13 @@ pub fn serve(config: &ServeConfig, ready: impl FnOnce(&str)) -> Result<ServeRepo
     while !signals::stop_requested()
         && (config.max_frames == 0 || report.answered < config.max_frames)
     {
-        let Some(state) = newest(&ports.subscriber, &mut report.stale_dropped) else {
+        let Some(state) = client.latest_state_counting(&mut report.stale_dropped) else {
             std::thread::sleep(IDLE_SLEEP);
             continue;
         };
         match answer(policy.as_mut(), &state, &mut episode, &mut report, &mut steps) {
-            Ok(Some(frame)) => match ports.publisher.send_copy(frame) {
-                Ok(_) => report.answered += 1,
-                Err(_) => report.send_failed += 1,
-            },
+            Ok(Some(frame)) if client.send(&frame) => report.answered += 1,
+            Ok(Some(_)) => report.send_failed += 1,
             Ok(None) => report.unanswered += 1,
             Err(e) => {
                 report.unanswered += 1;
@@ -234,21 +139,6 @@ pub fn serve(config: &ServeConfig, ready: impl FnOnce(&str)) -> Result<ServeRepo
     report.p50_step_us = summary.p50_us;
     report.p99_step_us = summary.p99_us;
     Ok(report)
-}
-
-/// Drains the subscriber; the newest frame, counting the older ones as dropped.
-fn newest(
-    subscriber: &Subscriber<ipc::Service, StateFrame, ()>,
-    dropped: &mut u64,
-) -> Option<StateFrame> {
-    let mut newest = None;
-    while let Ok(Some(sample)) = subscriber.receive() {
-        if newest.is_some() {
-            *dropped += 1;
-        }
-        newest = Some(*sample.payload());
-    }
-    newest
 }
 
 /// The command answering `state` (`None`: a non-finite slave state or command, not answered).

@@ -314,7 +314,31 @@ impl ControlClient {
     }
 }
 
-/// A policy client's side: `state` subscriber and `command` publisher (examples, benches).
+/// Why [`PolicyClient::open`] gave up.
+#[derive(Debug, Error)]
+pub enum PolicyClientError {
+    /// iceoryx2 refused the node, a service name or a port.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// The daemon's service did not appear within the timeout.
+    #[error(
+        "service {service} not found within {timeout_s} s: is bilated running with ipc.prefix = {prefix:?}?"
+    )]
+    NotFound {
+        /// The service waited for.
+        service: String,
+        /// Its prefix.
+        prefix: String,
+        /// The timeout [s].
+        timeout_s: f64,
+    },
+    /// The caller's stop condition became true while waiting.
+    #[error("stopped while waiting for service {0}")]
+    Stopped(String),
+}
+
+/// A policy client's side: `state` subscriber and `command` publisher (the policy host,
+/// examples, benches).
 pub struct PolicyClient {
     /// Receives state frames.
     pub subscriber: Subscriber<ipc::Service, StateFrame, ()>,
@@ -326,13 +350,30 @@ pub struct PolicyClient {
 impl PolicyClient {
     /// Opens the daemon's `state` and `command` services under `prefix` (waiting up to
     /// `timeout` for them to exist).
-    pub fn open(prefix: &str, timeout: Duration) -> Result<Self, IpcError> {
+    pub fn open(prefix: &str, timeout: Duration) -> Result<Self, PolicyClientError> {
+        Self::open_as(&format!("bilate-client-{}", std::process::id()), prefix, timeout, || false)
+    }
+
+    /// [`PolicyClient::open`] on a node named `node_name`, giving up early (`Stopped`) when
+    /// `stop()` turns true while waiting (e.g. a SIGTERM flag).
+    pub fn open_as(
+        node_name: &str,
+        prefix: &str,
+        timeout: Duration,
+        stop: impl Fn() -> bool,
+    ) -> Result<Self, PolicyClientError> {
         let names = ServiceNames::new(prefix);
-        let node = node(&format!("bilate-client-{}", std::process::id()))?;
+        let node = node(node_name)?;
         let start = Instant::now();
-        let retry = |what: &str, e: &dyn std::fmt::Debug| {
-            if start.elapsed() >= timeout {
-                Err(err(format!("open service {what}"))(e))
+        let retry = |service: &str| {
+            if stop() {
+                Err(PolicyClientError::Stopped(service.to_owned()))
+            } else if start.elapsed() >= timeout {
+                Err(PolicyClientError::NotFound {
+                    service: service.to_owned(),
+                    prefix: prefix.to_owned(),
+                    timeout_s: timeout.as_secs_f64(),
+                })
             } else {
                 std::thread::sleep(Duration::from_millis(20));
                 Ok(())
@@ -345,7 +386,7 @@ impl PolicyClient {
                 .open()
             {
                 Ok(s) => break s,
-                Err(e) => retry(&names.state, &e)?,
+                Err(_) => retry(&names.state)?,
             }
         };
         let command = loop {
@@ -355,7 +396,7 @@ impl PolicyClient {
                 .open()
             {
                 Ok(s) => break s,
-                Err(e) => retry(&names.command, &e)?,
+                Err(_) => retry(&names.command)?,
             }
         };
         let subscriber = state
@@ -379,8 +420,16 @@ impl PolicyClient {
 
     /// The newest state frame received since the last call, if any (older ones skipped).
     pub fn latest_state(&self) -> Option<StateFrame> {
+        self.latest_state_counting(&mut 0)
+    }
+
+    /// [`PolicyClient::latest_state`], adding the number of older frames skipped to `skipped`.
+    pub fn latest_state_counting(&self, skipped: &mut u64) -> Option<StateFrame> {
         let mut latest = None;
         while let Some(s) = self.next_state() {
+            if latest.is_some() {
+                *skipped += 1;
+            }
             latest = Some(s);
         }
         latest
