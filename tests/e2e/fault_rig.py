@@ -49,6 +49,31 @@ def still_model(folder: Path) -> Path:
     return folder
 
 
+def trained_model(root: Path) -> Path:
+    """A paper-size SM-4CH model (root/model) trained for 2 epochs on one demonstration."""
+    from bilate.collect import CollectConfig, collect
+    from bilate.train import TrainConfig, train
+
+    collect(
+        CollectConfig(
+            method="4ch", out=root / "demos", foods=("salad1",), trials_per_food=1
+        ),
+        progress=False,
+    )
+    train(
+        root / "demos",
+        root / "model",
+        TrainConfig(method="sm-4ch", epochs=2, val_fraction=0.0),
+        progress=False,
+    )
+    return root / "model"
+
+
+def serve_argv(*args: str) -> list[str]:
+    """The command line of `bilate policy serve ARGS` in this interpreter."""
+    return [sys.executable, "-m", "bilate.cli", "policy", "serve", *args]
+
+
 def unique_prefix(tag: str) -> str:
     return f"e2e-{tag}-{os.getpid()}-{time.monotonic_ns() % 10**9}/"
 
@@ -76,19 +101,7 @@ def start_daemon(config: Path, duration_s: float) -> subprocess.Popen:
 def start_host(model: Path, prefix: str, backend: str = "native") -> subprocess.Popen:
     """Starts `bilate policy serve` and waits (≤ 60 s) until it has connected."""
     host = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "bilate.cli",
-            "policy",
-            "serve",
-            "--model",
-            str(model),
-            "--prefix",
-            prefix,
-            "--backend",
-            backend,
-        ],
+        serve_argv("--model", str(model), "--prefix", prefix, "--backend", backend),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

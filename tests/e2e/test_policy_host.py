@@ -19,16 +19,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from bilate.collect import CollectConfig, collect
 from bilate.policy import Policy
 from bilate.serve import ServeError, find_rust_host
-from bilate.train import TrainConfig, train
 from fault_rig import (
     daemon_config,
     finish_daemon,
+    serve_argv,
     start_daemon,
     start_host,
     still_model,
+    trained_model,
     unique_prefix,
 )
 
@@ -46,20 +46,7 @@ def host() -> Path:
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A paper-size SM-4CH model trained briefly on one demonstration."""
-    root = tmp_path_factory.mktemp("host")
-    collect(
-        CollectConfig(
-            method="4ch", out=root / "demos", foods=("salad1",), trials_per_food=1
-        ),
-        progress=False,
-    )
-    train(
-        root / "demos",
-        root / "model",
-        TrainConfig(method="sm-4ch", epochs=2, val_fraction=0.0),
-        progress=False,
-    )
-    return root / "model"
+    return trained_model(tmp_path_factory.mktemp("host"))
 
 
 def _states(model: Path, n: int, seed: int) -> np.ndarray:
@@ -219,16 +206,7 @@ def test_bad_input_is_one_line_and_exit_2(host: Path, tmp_path: Path, via: str):
         if via == "binary":
             argv = [str(host), "serve", "--prefix", prefix, *args]
         else:
-            argv = [
-                sys.executable,
-                "-m",
-                "bilate.cli",
-                "policy",
-                "serve",
-                "--prefix",
-                prefix,
-                *args,
-            ]
+            argv = serve_argv("--prefix", prefix, *args)
         done = subprocess.run(
             argv, capture_output=True, text=True, timeout=120, check=False
         )
@@ -242,15 +220,7 @@ def test_bad_input_is_one_line_and_exit_2(host: Path, tmp_path: Path, via: str):
 def test_bilate_policy_serve_without_the_rust_host_says_how_to_build_it(tmp_path: Path):
     env = {**os.environ, "BILATE_POLICY_HOST": str(tmp_path / "missing-host")}
     done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "bilate.cli",
-            "policy",
-            "serve",
-            "--model",
-            str(tmp_path),
-        ],
+        serve_argv("--model", str(tmp_path)),
         capture_output=True,
         text=True,
         timeout=60,

@@ -12,29 +12,14 @@ import time
 from pathlib import Path
 
 import pytest
-from bilate.collect import CollectConfig, collect
-from bilate.train import TrainConfig, train
 from conftest import ROOT, bilated
-from fault_rig import start_host
+from fault_rig import start_host, trained_model
 from mcap.reader import make_reader
 
 
 @pytest.fixture(scope="module")
 def model(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    root = tmp_path_factory.mktemp("serve")
-    collect(
-        CollectConfig(
-            method="4ch", out=root / "demos", foods=("salad1",), trials_per_food=1
-        ),
-        progress=False,
-    )
-    train(
-        root / "demos",
-        root / "model",
-        TrainConfig(method="sm-4ch", epochs=2, val_fraction=0.0),
-        progress=False,
-    )
-    return root / "model"
+    return trained_model(tmp_path_factory.mktemp("serve"))
 
 
 def _config(tmp: Path, prefix: str) -> Path:
