@@ -22,7 +22,7 @@ fn bench_step(c: &mut Criterion, name: &str, opts: PlantOptions) {
         b.iter(|| {
             k += 1;
             // The operator's hand follows a slow sine: a realistic, moving operating point.
-            let target = theta0 + Vector3::repeat(0.2 * (k as f64 * 1e-3).sin());
+            let target = theta0 + Vector3::repeat(0.2 * dynamics::math::sin(k as f64 * 1e-3));
             let out = ctl.step(StepInput {
                 theta_m: pm.measure(&m),
                 theta_s: ps.measure(&s),

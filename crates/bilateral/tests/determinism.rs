@@ -14,7 +14,11 @@ fn trajectory(amplitude: f64) -> Vec<[u64; 12]> {
     for _ in 0..2000 {
         let o = rig.step(
             None,
-            |t, st| -(0.5 * (pose() + Vector3::repeat(amplitude * (TAU * t).sin()) - st.theta)),
+            |t, st| {
+                -(0.5
+                    * (pose() + Vector3::repeat(amplitude * dynamics::math::sin(TAU * t))
+                        - st.theta))
+            },
             free,
         );
         let mut row = [0u64; 12];

@@ -18,7 +18,7 @@ fn position_mode_is_critically_damped_at_11_rad_s() {
         rig.step(None, free, free);
         let t = k as f64 * PERIOD_S;
         let e = rig.m.theta[0] - rig.s.theta[0];
-        let analytic = e0 * (1.0 + omega * t) * (-omega * t).exp();
+        let analytic = e0 * (1.0 + omega * t) * dynamics::math::exp(-omega * t);
         worst_dev = worst_dev.max((e - analytic).abs());
         min_e = min_e.min(e);
         if e.abs() > 0.02 * e0 {

@@ -18,7 +18,8 @@ fn hand(target: Vector3<f64>, k: f64, b: f64, st: &PlantState) -> Vector3<f64> {
 fn four_channel_free_motion_tracks_the_master() {
     let theta0 = pose();
     let mut rig = Rig::new(Mode::Teleop4ch, theta0, theta0);
-    let path = |t: f64| theta0 + Vector3::new(0.4, 0.15, -0.15) * (TAU * 0.5 * t).sin();
+    let path =
+        |t: f64| theta0 + Vector3::new(0.4, 0.15, -0.15) * dynamics::math::sin(TAU * 0.5 * t);
     let (mut worst, mut reach): (f64, f64) = (0.0, 0.0);
     for k in 0..4000 {
         rig.step(None, |t, st| hand(path(t), 0.5, 0.05, st), free);

@@ -7,7 +7,7 @@
 //! [`DeviceBackend`] itself) and is added to `config::EnvironmentKind` / `BackendKind`.
 
 use bilateral::Mode;
-use dynamics::{DeviceParams, JointLimits, Plant, PlantOptions, PlantState, Vector3};
+use dynamics::{DeviceParams, JointLimits, Plant, PlantOptions, PlantState, Vector3, math};
 use recorder::WorldSample;
 
 use crate::config::{BackendConfig, BackendKind, EnvironmentKind, OperatorConfig, SimConfig};
@@ -170,7 +170,7 @@ impl FreeSpace {
         let w = std::f64::consts::TAU / self.operator.path_period_s;
         let a = Vector3::from(self.operator.amplitude_rad);
         let phase = w * (t_s - t0);
-        Some((theta0 + a * (0.5 * (1.0 - phase.cos())), a * (0.5 * w * phase.sin())))
+        Some((theta0 + a * (0.5 * (1.0 - math::cos(phase))), a * (0.5 * w * math::sin(phase))))
     }
 }
 

@@ -6,6 +6,7 @@
 //! A tool extends the lower arm by `along_m` and sits `normal_m` off its axis in the arm
 //! plane. The base is a translation plus a yaw about the vertical (y) axis.
 
+use crate::math;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -118,8 +119,8 @@ impl Geometry {
     /// Radial and vertical coordinates of the tool point in the arm plane, and their
     /// derivatives with respect to θ2 and θ3.
     fn planar(&self, theta: &Vector3<f64>) -> ([f64; 2], [f64; 2], [f64; 2]) {
-        let (s2, c2) = theta[1].sin_cos();
-        let (s3, c3) = theta[2].sin_cos();
+        let (s2, c2) = math::sin_cos(theta[1]);
+        let (s3, c3) = math::sin_cos(theta[2]);
         let l2 = self.l2_m + self.tool.along_m;
         let n = self.tool.normal_m;
         let r = self.l1_m * c2 + l2 * s3 + n * c3;
@@ -131,16 +132,16 @@ impl Geometry {
 
     /// The shared trigonometry of configuration `theta`.
     pub fn arm_frame(&self, theta: &Vector3<f64>) -> ArmFrame {
-        let (s1, c1) = theta[0].sin_cos();
-        let (s2, c2) = theta[1].sin_cos();
-        let (s3, c3) = theta[2].sin_cos();
+        let (s1, c1) = math::sin_cos(theta[0]);
+        let (s2, c2) = math::sin_cos(theta[1]);
+        let (s3, c3) = math::sin_cos(theta[2]);
         ArmFrame { geometry: *self, rot: self.base_rotation(), s1, c1, s2, c2, s3, c3 }
     }
 
     /// Tool point in the device frame [m].
     pub fn fk_device(&self, theta: &Vector3<f64>) -> Vector3<f64> {
         let ([r, y], _, _) = self.planar(theta);
-        let (s1, c1) = theta[0].sin_cos();
+        let (s1, c1) = math::sin_cos(theta[0]);
         let w = self.tool.lateral_m;
         Vector3::new(-r * s1 - w * c1, y, r * c1 - self.l1_m - w * s1)
     }
@@ -154,7 +155,7 @@ impl Geometry {
     /// when the target is out of reach. Assumes `tool.normal_m = tool.lateral_m = 0`.
     pub fn inverse(&self, target: &Vector3<f64>) -> Option<Vector3<f64>> {
         let p = self.base_rotation().inverse() * (target - Vector3::from(self.base_m));
-        let theta1 = (-p.x).atan2(p.z + self.l1_m);
+        let theta1 = math::atan2(-p.x, p.z + self.l1_m);
         let r = (p.x * p.x + (p.z + self.l1_m).powi(2)).sqrt();
         let y = p.y;
         let (l1, l2) = (self.l1_m, self.l2_m + self.tool.along_m);
@@ -163,8 +164,8 @@ impl Geometry {
         if !(-1.0..=1.0).contains(&c) {
             return None;
         }
-        let theta2 = y.atan2(r) + c.acos();
-        let alpha = (y - l1 * theta2.sin()).atan2(r - l1 * theta2.cos());
+        let theta2 = math::atan2(y, r) + math::acos(c);
+        let alpha = math::atan2(y - l1 * math::sin(theta2), r - l1 * math::cos(theta2));
         Some(Vector3::new(theta1, theta2, alpha + std::f64::consts::FRAC_PI_2))
     }
 
@@ -176,7 +177,7 @@ impl Geometry {
     /// World-frame Jacobian ∂p/∂θ of the tool point (columns = joints) [m/rad].
     pub fn jacobian(&self, theta: &Vector3<f64>) -> Matrix3<f64> {
         let ([r, _], d2, d3) = self.planar(theta);
-        let (s1, c1) = theta[0].sin_cos();
+        let (s1, c1) = math::sin_cos(theta[0]);
         let w = self.tool.lateral_m;
         let col1 = Vector3::new(-r * c1 + w * s1, 0.0, -r * s1 - w * c1);
         let col = |d: [f64; 2]| Vector3::new(-s1 * d[0], d[1], c1 * d[0]);
@@ -193,8 +194,8 @@ impl Geometry {
     /// Tool frame in the world.
     pub fn tool_frame(&self, theta: &Vector3<f64>) -> ToolFrame {
         let rot = self.base_rotation();
-        let (s1, c1) = theta[0].sin_cos();
-        let (s3, c3) = theta[2].sin_cos();
+        let (s1, c1) = math::sin_cos(theta[0]);
+        let (s3, c3) = math::sin_cos(theta[2]);
         let e_r = Vector3::new(-s1, 0.0, c1);
         let e_y = Vector3::y();
         ToolFrame {

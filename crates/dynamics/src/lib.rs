@@ -8,6 +8,7 @@
 pub mod filters;
 pub mod kinematics;
 pub mod limits;
+pub mod math;
 pub mod observer;
 pub mod params;
 pub mod plant;

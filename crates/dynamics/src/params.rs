@@ -1,5 +1,6 @@
 //! Identified device parameters (paper Table I), in SI units.
 
+use crate::math;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -44,16 +45,16 @@ impl DeviceParams {
         let [gc1, gc2, gc3] = self.gravity_n_m;
         Vector3::new(
             self.viscous_n_m_s * dtheta[0],
-            gc1 * theta[1].cos() + gc2 * theta[2].sin(),
-            gc3 * theta[2].sin(),
+            gc1 * math::cos(theta[1]) + gc2 * math::sin(theta[2]),
+            gc3 * math::sin(theta[2]),
         )
     }
 
     /// A second-order Taylor expansion of the gravity torque about `theta0`, for sub-steps
     /// within one control period (saves the trigonometry of every sub-step).
     pub fn gravity_expansion(&self, theta0: &Vector3<f64>) -> GravityExpansion {
-        let (s2, c2) = theta0[1].sin_cos();
-        let (s3, c3) = theta0[2].sin_cos();
+        let (s2, c2) = math::sin_cos(theta0[1]);
+        let (s3, c3) = math::sin_cos(theta0[2]);
         GravityExpansion { params: *self, theta0: *theta0, s2, c2, s3, c3 }
     }
 

@@ -6,7 +6,7 @@ use crate::error::LoadError;
 use crate::header::{ModelHeader, Target};
 use crate::weights::read_weights;
 
-/// Rows per block of a [`Panel`] (16 f32 = two AVX registers or four SSE registers).
+/// Rows per block of a [`Panel`] (16 f32 = four SSE registers).
 const BLOCK: usize = 16;
 /// Length of the state and command vectors: θ1..3, θ̇1..3, τ1..3.
 pub const FULL_DIMS: usize = 9;
@@ -14,6 +14,13 @@ pub const FULL_DIMS: usize = 9;
 /// A dense affine map `out = W v + b`, rows grouped in blocks of [`BLOCK`] (zero-padded) and
 /// each block stored column by column, so the inner loop streams contiguous weights into
 /// independent accumulators that the compiler vectorises.
+///
+/// The arithmetic is specified, so a model gives the same bits on every machine: each output
+/// row is `b + (Σ_even + Σ_odd)`, where `Σ_even` adds `w·v` over the even columns in order
+/// (then the last column when the count is odd) and `Σ_odd` over the odd ones, every product
+/// and sum rounded to f32 (IEEE 754, round to nearest even; no fused multiply-add, no
+/// dispatch on the CPU's features). Vectorising across the rows of a block does not change
+/// that order, and Rust never contracts or reassociates float operations.
 #[derive(Debug, Clone)]
 struct Panel {
     cols: usize,
@@ -21,8 +28,6 @@ struct Panel {
     w: Vec<f32>,
     /// [rows_padded].
     b: Vec<f32>,
-    /// Use the AVX2 + FMA kernel (detected at construction).
-    avx2_fma: bool,
 }
 
 impl Panel {
@@ -42,68 +47,41 @@ impl Panel {
             }
             *b_r = bias(r);
         }
-        #[cfg(target_arch = "x86_64")]
-        let avx2_fma = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
-        #[cfg(not(target_arch = "x86_64"))]
-        let avx2_fma = false;
-        Self { cols, w, b, avx2_fma }
+        Self { cols, w, b }
     }
 
     fn rows_padded(&self) -> usize {
         self.b.len()
     }
 
-    /// `out[..rows_padded] = W v + b`; `v.len() == cols`.
+    /// `out[..rows_padded] = W v + b` in the order the type documents; `v.len() == cols`.
     #[inline]
     fn apply(&self, v: &[f32], out: &mut [f32]) {
         debug_assert_eq!(v.len(), self.cols);
-        #[cfg(target_arch = "x86_64")]
-        if self.avx2_fma {
-            // SAFETY: `avx2_fma` is set only when the running CPU has AVX2 and FMA
-            // (`is_x86_feature_detected!` in `Panel::new`).
-            return unsafe { apply_avx2_fma(self, v, out) };
-        }
-        apply_kernel::<false>(self, v, out);
-    }
-}
-
-/// The portable kernel (SSE2 on x86_64) and, with `FUSED`, the body of the AVX2 + FMA one.
-#[inline(always)]
-fn apply_kernel<const FUSED: bool>(panel: &Panel, v: &[f32], out: &mut [f32]) {
-    let n = panel.cols;
-    let blocks = out.chunks_exact_mut(BLOCK).zip(panel.b.chunks_exact(BLOCK));
-    for ((o, b), p) in blocks.zip(panel.w.chunks_exact(n * BLOCK)) {
-        // Two accumulator sets over j (even, odd) break the add latency chain.
-        let mut acc = [[0.0f32; BLOCK]; 2];
-        let mut wj = p.chunks_exact(2 * BLOCK);
-        let mut vj = v.chunks_exact(2);
-        for (w2, x2) in (&mut wj).zip(&mut vj) {
-            for (q, a) in acc.iter_mut().enumerate() {
-                for l in 0..BLOCK {
-                    let w = w2[q * BLOCK + l];
-                    a[l] = if FUSED { w.mul_add(x2[q], a[l]) } else { a[l] + w * x2[q] };
+        let n = self.cols;
+        let blocks = out.chunks_exact_mut(BLOCK).zip(self.b.chunks_exact(BLOCK));
+        for ((o, b), p) in blocks.zip(self.w.chunks_exact(n * BLOCK)) {
+            // Two accumulator sets over j (even, odd) break the add latency chain.
+            let mut acc = [[0.0f32; BLOCK]; 2];
+            let mut wj = p.chunks_exact(2 * BLOCK);
+            let mut vj = v.chunks_exact(2);
+            for (w2, x2) in (&mut wj).zip(&mut vj) {
+                for (q, a) in acc.iter_mut().enumerate() {
+                    for l in 0..BLOCK {
+                        a[l] += w2[q * BLOCK + l] * x2[q];
+                    }
                 }
             }
-        }
-        for (w1, &x) in wj.remainder().chunks_exact(BLOCK).zip(vj.remainder()) {
+            for (w1, &x) in wj.remainder().chunks_exact(BLOCK).zip(vj.remainder()) {
+                for l in 0..BLOCK {
+                    acc[0][l] += w1[l] * x;
+                }
+            }
             for l in 0..BLOCK {
-                acc[0][l] += w1[l] * x;
+                o[l] = b[l] + (acc[0][l] + acc[1][l]);
             }
         }
-        for l in 0..BLOCK {
-            o[l] = b[l] + (acc[0][l] + acc[1][l]);
-        }
     }
-}
-
-/// [`apply_kernel`] compiled for AVX2 + FMA (8-wide fused multiply-add).
-///
-/// # Safety
-/// The CPU must support AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn apply_avx2_fma(panel: &Panel, v: &[f32], out: &mut [f32]) {
-    apply_kernel::<true>(panel, v, out);
 }
 
 /// One LSTM layer with its state and scratch.
@@ -160,34 +138,40 @@ mod tests {
     use super::*;
 
     #[test]
-    fn both_kernels_compute_the_affine_map() {
+    fn the_panel_computes_the_affine_map_in_its_documented_order() {
         let mut rng = crate::synthetic::SplitMix64::new(9);
         for (rows, cols) in [(200, 59), (200, 100), (9, 50), (20, 11), (1, 1)] {
             let w: Vec<f32> = (0..rows * cols).map(|_| rng.symmetric() as f32).collect();
             let b: Vec<f32> = (0..rows).map(|_| rng.symmetric() as f32).collect();
             let v: Vec<f32> = (0..cols).map(|_| rng.symmetric() as f32).collect();
             let panel = Panel::new(rows, cols, |r, j| w[r * cols + j], |r| b[r]);
-            let mut portable = vec![f32::NAN; panel.rows_padded()];
-            let mut dispatched = portable.clone();
-            apply_kernel::<false>(&panel, &v, &mut portable);
-            panel.apply(&v, &mut dispatched);
-            for r in 0..panel.rows_padded() {
-                let exact = if r < rows {
-                    f64::from(b[r])
-                        + (0..cols)
-                            .map(|j| f64::from(w[r * cols + j]) * f64::from(v[j]))
-                            .sum::<f64>()
-                } else {
-                    0.0 // padding rows
-                };
-                for got in [portable[r], dispatched[r]] {
-                    assert!((f64::from(got) - exact).abs() < 1e-5, "{rows}x{cols} row {r}");
+            let mut got = vec![f32::NAN; panel.rows_padded()];
+            panel.apply(&v, &mut got);
+            for (r, &got_r) in got.iter().enumerate() {
+                if r >= rows {
+                    assert_eq!(got_r.to_bits(), 0, "padding row {r} is +0");
+                    continue;
                 }
+                // The documented order, one scalar at a time: the same bits, not just close.
+                let (mut even, mut odd) = (0.0f32, 0.0f32);
+                for j in 0..cols / 2 {
+                    even += w[r * cols + 2 * j] * v[2 * j];
+                    odd += w[r * cols + 2 * j + 1] * v[2 * j + 1];
+                }
+                if cols % 2 == 1 {
+                    even += w[r * cols + cols - 1] * v[cols - 1];
+                }
+                let ordered = b[r] + (even + odd);
+                assert_eq!(got_r.to_bits(), ordered.to_bits(), "{rows}x{cols} row {r}");
+                let exact = f64::from(b[r])
+                    + (0..cols).map(|j| f64::from(w[r * cols + j]) * f64::from(v[j])).sum::<f64>();
+                assert!((f64::from(got_r) - exact).abs() < 1e-5, "{rows}x{cols} row {r}");
             }
         }
     }
 
     #[test]
+    #[allow(clippy::disallowed_methods)] // the platform's f64 functions are the reference
     fn fast_exp_sigmoid_tanh_match_f64() {
         let (mut worst_exp, mut worst_sig, mut worst_tanh) = (0.0f64, 0.0f64, 0.0f64);
         for k in -200_000..=200_000 {

@@ -38,7 +38,9 @@ fn step_and_reset_do_not_allocate() {
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         let mut sum = 0.0;
         for k in 0..1000 {
-            x[k % 9] = (k as f64 * 0.01).sin();
+            #[allow(clippy::disallowed_methods)] // test input only; its bits do not matter
+            let v = (k as f64 * 0.01).sin();
+            x[k % 9] = v;
             sum += policy.step(&x)[0];
             if k == 500 {
                 policy.reset();

@@ -4,6 +4,9 @@
 //! object with their contacts, frames every 20 ms, phase events and loop statistics every second). Same spec,
 //! same records, bit for bit.
 
+// Test data, not a simulated trajectory: its shape matters, not the last bits of its sin/cos.
+#![allow(clippy::disallowed_methods)]
+
 use std::borrow::Cow;
 
 use crate::types::{

@@ -2,7 +2,7 @@
 //! Coulomb friction capped so that it can stop but never reverse a sliding contact within
 //! one sub-step, and closest points on revolved profiles (spoon bowl, plates).
 
-use dynamics::Vector3;
+use dynamics::{Vector3, math};
 
 /// Normal contact: `F = max(0, k δ + c δ̇)` with δ the penetration and δ̇ its rate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -83,7 +83,7 @@ impl Profile {
 
     /// A bowl: flat bottom out to `flat_m`, then a lip sloping up at `slope_rad` to `lip_m`.
     pub fn bowl(flat_m: f64, lip_m: f64, slope_rad: f64) -> Self {
-        let rise = (lip_m - flat_m) * slope_rad.tan();
+        let rise = (lip_m - flat_m) * math::tan(slope_rad);
         Self::new(&[(0.0, 0.0), (flat_m, 0.0), (lip_m, rise)])
     }
 

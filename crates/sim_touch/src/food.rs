@@ -4,6 +4,7 @@
 //! values are order-of-magnitude physical estimates chosen to make the foods physically
 //! distinct; `docs/sim.md` gives the reasoning for each.
 
+use dynamics::math;
 use serde::{Deserialize, Serialize};
 
 /// Physical parameters of one food.
@@ -146,7 +147,7 @@ impl FoodParams {
     /// ζ = −ln e / √(π² + ln² e), c = 2 ζ √(k m).
     pub fn damping_n_s_m(&self) -> f64 {
         let e = self.restitution.clamp(1e-3, 1.0);
-        let ln = e.ln();
+        let ln = math::ln(e);
         let zeta = -ln / (std::f64::consts::PI.powi(2) + ln * ln).sqrt();
         2.0 * zeta * (self.stiffness_n_m * self.mass_kg).sqrt()
     }

@@ -2,7 +2,7 @@
 //! derived from a scenario's `WorldSpec`. World frame = the nominal slave base frame
 //! (y up); the slave's θ1 axis is the vertical line through (0, ·, −L1).
 
-use dynamics::{Geometry, JointLimits, ToolOffset, Vector3};
+use dynamics::{Geometry, JointLimits, ToolOffset, Vector3, math};
 
 use crate::{contact::Profile, scenario::WorldSpec};
 
@@ -79,9 +79,9 @@ impl WorldGeometry {
         let plate_at = |theta1: f64, y: f64| {
             axis0
                 + Vector3::new(
-                    -spec.plate_distance_m * theta1.sin(),
+                    -spec.plate_distance_m * math::sin(theta1),
                     y,
-                    spec.plate_distance_m * theta1.cos(),
+                    spec.plate_distance_m * math::cos(theta1),
                 )
         };
         // The bowl is level (by construction of the mount) when resting on a nominal plate.
@@ -90,7 +90,7 @@ impl WorldGeometry {
         // A longer spoon: the base moves back along the arm so the tip meets the plates as
         // before (exactly at θ1 = 0, within millimetres elsewhere).
         let ext = spec.spoon_extension_m;
-        let (s3, c3) = theta3_level_rad.sin_cos();
+        let (s3, c3) = math::sin_cos(theta3_level_rad);
         let slave = Geometry {
             tool: ToolOffset { along_m: spec.spoon_length_m + ext, ..ToolOffset::default() },
             base_m: [0.0, ext * c3, -ext * s3],
@@ -133,7 +133,7 @@ impl WorldGeometry {
         along: &Vector3<f64>,
         normal: &Vector3<f64>,
     ) -> (Vector3<f64>, Vector3<f64>) {
-        let (s, c) = self.theta3_level_rad.sin_cos();
+        let (s, c) = math::sin_cos(self.theta3_level_rad);
         (s * normal - c * along, c * normal + s * along)
     }
 
@@ -146,6 +146,6 @@ impl WorldGeometry {
     /// along the arc").
     pub fn arc_angle(&self, p: &Vector3<f64>) -> f64 {
         let d = p - Vector3::new(0.0, 0.0, -self.nominal.l1_m);
-        (-d.x).atan2(d.z)
+        math::atan2(-d.x, d.z)
     }
 }

@@ -11,7 +11,7 @@
 //! Under 4ch the handle transmits the slave's reaction; under position-symmetric control
 //! only the position coupling — the same operator then produces different data.
 
-use dynamics::{Geometry, Matrix3, Vector3};
+use dynamics::{Geometry, Matrix3, Vector3, math};
 
 use crate::{
     geometry::{SPOON_THICKNESS_M, WorldGeometry},
@@ -141,7 +141,7 @@ impl Operator {
     }
 
     fn arc_point(&self, angle: f64, radius: f64, y: f64) -> Vector3<f64> {
-        Vector3::new(-radius * angle.sin(), y, radius * angle.cos() - self.model.l1_m)
+        Vector3::new(-radius * math::sin(angle), y, radius * math::cos(angle) - self.model.l1_m)
     }
 
     /// One control period. `hand` is the hand as it acted last period, `theta_m`/`dtheta_m`
@@ -182,7 +182,7 @@ impl Operator {
             OperatorPhase::ToScoop => {
                 // Beside the food, on the robot's side, so the partner can push it on.
                 let a = self.geo.arc_angle(&seen.food);
-                let e_r = Vector3::new(-a.sin(), 0.0, a.cos());
+                let e_r = Vector3::new(-math::sin(a), 0.0, math::cos(a));
                 let goal = seen.food - e_r * (lip + self.food_radius_m + 0.005);
                 let goal = Vector3::new(goal.x, rest_a + 0.015, goal.z);
                 self.plan = self.phase_p0 + (goal - self.phase_p0) * min_jerk(dt / 0.7);

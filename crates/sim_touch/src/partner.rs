@@ -4,7 +4,7 @@
 //! food off over plate B. It sees the scene with a visual delay and feels the fork's
 //! contact force with a reflex delay; it never reads the robot's controller.
 
-use dynamics::Vector3;
+use dynamics::{Vector3, math};
 
 use crate::{
     geometry::{FORK_RADIUS_M, SPOON_THICKNESS_M, WorldGeometry},
@@ -131,7 +131,7 @@ impl Partner {
 
     fn arc_point(&self, angle: f64, radius: f64, y: f64) -> Vector3<f64> {
         let o = Vector3::new(0.0, 0.0, -self.geo.nominal.l1_m);
-        o + Vector3::new(-radius * angle.sin(), 0.0, radius * angle.cos())
+        o + Vector3::new(-radius * math::sin(angle), 0.0, radius * math::cos(angle))
             + Vector3::new(0.0, y, 0.0)
     }
 
@@ -162,7 +162,7 @@ impl Partner {
         let dt = t_s - self.phase_t0_s;
         let e_r = |p: &Vector3<f64>| {
             let a = self.geo.arc_angle(p);
-            Vector3::new(-a.sin(), 0.0, a.cos())
+            Vector3::new(-math::sin(a), 0.0, math::cos(a))
         };
         let prev = self.target;
         match self.phase {
@@ -297,7 +297,7 @@ impl Partner {
             .map(|&t0| {
                 let s = (dt - t0) / self.spec.pushback_s;
                 if (0.0..=1.0).contains(&s) {
-                    (std::f64::consts::PI * s).sin().powi(2)
+                    math::sin(std::f64::consts::PI * s).powi(2)
                 } else {
                     0.0
                 }

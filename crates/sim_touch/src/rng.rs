@@ -1,6 +1,8 @@
 //! A small deterministic random generator (SplitMix64): all human variation and object
 //! placement come from the trial seed through it, so a seed fixes a trial bit for bit.
 
+use dynamics::math;
+
 /// SplitMix64 (Steele, Lea, Flood 2014): 64-bit state, full period, good mixing.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Rng {
@@ -38,7 +40,7 @@ impl Rng {
     pub fn normal(&mut self) -> f64 {
         let u1 = self.unit().max(1e-300);
         let u2 = self.unit();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        (-2.0 * math::ln(u1)).sqrt() * math::cos(std::f64::consts::TAU * u2)
     }
 }
 

@@ -2,7 +2,7 @@
 //! a time. The lock-step trial runner and the daemon's simulated backend both drive one, so
 //! the world a policy meets in real time is the world of the experiments.
 
-use dynamics::Vector3;
+use dynamics::{Vector3, math};
 
 use crate::{
     geometry::{FORK_RADIUS_M, SPOON_THICKNESS_M, WorldGeometry},
@@ -43,8 +43,8 @@ struct Layout {
 fn layout(s: &Scenario, geo: &WorldGeometry, rng: &mut Rng) -> Option<Layout> {
     let w = &s.world;
     let a = geo.arc_angle(&geo.plate_a.center);
-    let e_r = Vector3::new(-a.sin(), 0.0, a.cos());
-    let e_l = Vector3::new(-a.cos(), 0.0, -a.sin());
+    let e_r = Vector3::new(-math::sin(a), 0.0, math::cos(a));
+    let e_l = Vector3::new(-math::cos(a), 0.0, -math::sin(a));
     let r = s.food_params().radius_m;
     let jitter = e_r * rng.uniform(-w.food_jitter_m, w.food_jitter_m)
         + e_l * rng.uniform(-w.food_jitter_m, w.food_jitter_m);

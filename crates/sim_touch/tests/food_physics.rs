@@ -45,7 +45,7 @@ fn tilted(food: &str, tilt_rad: f64, flat: bool) -> (f64, bool) {
 #[test]
 fn food_rests_on_a_level_spoon_and_slides_off_past_its_friction_angle() {
     let mu = FoodParams::named("salad2").unwrap().friction; // 0.5 → 26.6°
-    let angle = mu.atan();
+    let angle = dynamics::math::atan(mu);
     let (still, off_level) = tilted("salad2", 0.0, true);
     assert!(still < 1e-3 && !off_level, "moved {still} m on a level spoon");
     let (below, off_below) = tilted("salad2", -(angle - 0.12), true);

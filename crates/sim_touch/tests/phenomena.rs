@@ -48,7 +48,7 @@ fn push_back(mode: Mode) -> (f64, bool) {
     for k in 0..1200 {
         let t = k as f64 * 1e-3;
         let s = ((t - 0.2) / 0.5).clamp(0.0, 1.0);
-        let bump = 0.12 * (std::f64::consts::PI * s).sin().powi(2);
+        let bump = 0.12 * dynamics::math::sin(std::f64::consts::PI * s).powi(2);
         // Back by 0.12 rad and down into the food by 30 mm (a forceful push-back), as the partner model does.
         let rep = r.step(r.fork_at(bump, 0.003 + 0.030 * bump / 0.12));
         peak = peak.max(rep.contacts.food_total_n);

@@ -70,7 +70,11 @@ impl Rig {
     pub fn fork_at(&self, angle: f64, press_m: f64) -> Vector3<f64> {
         let o = Vector3::new(0.0, 0.0, -self.world.geo.nominal.l1_m);
         let r = self.axis_radius_m;
-        o + Vector3::new(-r * angle.sin(), self.fork0.y - press_m, r * angle.cos())
+        o + Vector3::new(
+            -r * dynamics::math::sin(angle),
+            self.fork0.y - press_m,
+            r * dynamics::math::cos(angle),
+        )
     }
 }
 
