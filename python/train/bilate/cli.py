@@ -166,7 +166,13 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--trials", type=int, default=5, metavar="N", help="trials per condition")
     ev.add_argument("--seed", type=int, default=1000, metavar="N")
     ev.add_argument("--out", required=True, type=Path, metavar="DIR")
-    ev.add_argument("--backend", default="torch", choices=["torch", "native"])
+    ev.add_argument(
+        "--backend",
+        default="native",
+        choices=["native", "torch"],
+        help="native: the Rust LSTM, the same verdicts on every machine (default); torch: "
+        "bilate.policy (last bits depend on the CPU's kernels, < 1e-5 from native)",
+    )
     ev.add_argument(
         "--timing",
         default="zoh",

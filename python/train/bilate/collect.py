@@ -78,12 +78,13 @@ def collect(config: CollectConfig, progress: bool = True) -> dict:
     policy = None
     if config.model is not None:
         from bilate.export import read_header
-        from bilate.policy import Policy
+        from bilate.policy import make_policy
         from bilate.timing import ZohAdapter
 
         if read_header(config.model).method != "sm-4ch":
             raise CollectError(f"{config.model}: shared control needs an sm-4ch model")
-        policy = ZohAdapter(Policy.load(config.model))
+        # The native backend: the collected trials do not depend on the CPU.
+        policy = ZohAdapter(make_policy(config.model, "native"))
     summary: dict = {"config": {k: str(v) for k, v in asdict(config).items()}, "foods": {}}
     total = len(config.foods) * config.trials_per_food
     bar = tqdm(total=total, desc=f"collect {config.method}", unit="trial", disable=not progress)

@@ -131,9 +131,11 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     import json
 
     from bilate.dataset import DatasetConfig, split_trials
-    from bilate.policy import Policy
+    from bilate.export import read_header
+    from bilate.policy import make_policy
 
-    policy = Policy.load(model)
+    policy = make_policy(model, "native")  # the same figures on every machine
+    dims = read_header(model).config.output_dim
     config = json.loads((Path(model) / "train_config.json").read_text())["dataset"]
     config["val_trials"] = tuple(config.get("val_trials") or ())
     names = sorted(p.name for p in Path(demos).glob("*.mcap"))
@@ -148,11 +150,11 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
         n = (trial.n_samples - 1) // STEPS_PER_PERIOD
         pred = np.array([policy.act(trial.slave[STEPS_PER_PERIOD * k]) for k in range(n)])
         truth = target[STEPS_PER_PERIOD : STEPS_PER_PERIOD * (n + 1) : STEPS_PER_PERIOD]
-        errs.append((pred[:, : policy.dims] - truth[:, : policy.dims]) ** 2)
+        errs.append((pred[:, :dims] - truth[:, :dims]) ** 2)
     sq = np.concatenate(errs)
     rms = np.sqrt(sq.mean(axis=0))
     out = {"trials": len(errs), "theta_rad": rms[0:3].tolist(), "dtheta_rad_s": rms[3:6].tolist()}
-    if policy.dims == 9:
+    if dims == 9:
         out["tau_n_m"] = rms[6:9].tolist()
     return out
 

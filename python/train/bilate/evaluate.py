@@ -13,7 +13,9 @@ from pathlib import Path
 from bilate.collect import default_scenarios
 from bilate.timing import TIMINGS, adapter, periods
 
-BACKENDS: tuple[str, ...] = ("torch", "native")
+BACKENDS: tuple[str, ...] = ("native", "torch")
+"""Policy implementations (`bilate.policy`), the default first: native's arithmetic does not
+depend on the CPU, so neither do the verdicts; torch agrees with it to < 1e-5."""
 
 #: The paper's 12 conditions (Table III): (group, scenario file stem).
 PAPER_CONDITIONS: tuple[tuple[str, str], ...] = (
@@ -52,19 +54,20 @@ class EvalConfig:
     """First seed; condition i uses seeds `seed + 100 i + k` (disjoint from collection's)."""
     scenarios: Path = field(default_factory=default_scenarios)
     """Folder of the paper's scenario files."""
-    backend: str = "torch"
-    """"torch" (bilate.policy) or "native" (the Rust LSTM, bilate_sim.NativePolicy)."""
+    backend: str = "native"
+    """"native" (the Rust LSTM, bilate_sim.NativePolicy: the same verdicts on every machine) or
+    "torch" (bilate.policy.Policy: last bits depend on the CPU's kernels)."""
     timing: str = "zoh"
     """How commands reach the loop (`bilate.timing`): "zoh" (paper), "interp", "interleaved"."""
     batch: int = 60
-    """Trials stepped together in one `bilate_sim.run_batch` call (one batched policy call per
-    20 ms for all of them); the verdicts do not depend on it beyond float32 rounding."""
+    """Trials stepped together in one `bilate_sim.run_batch` call. The native backend's verdicts
+    do not depend on it; torch's batched kernel rounds otherwise than a lone row."""
 
     def __post_init__(self) -> None:
         if self.trials < 1:
             raise EvalError(f"trials must be at least 1, got {self.trials}")
         if self.backend not in BACKENDS:
-            raise EvalError(f"unknown backend '{self.backend}' (expected torch or native)")
+            raise EvalError(f"unknown backend '{self.backend}' (expected {' or '.join(BACKENDS)})")
         if self.batch < 1:
             raise EvalError(f"batch must be at least 1, got {self.batch}")
         if self.timing not in TIMINGS:
@@ -83,11 +86,15 @@ class EvalConfig:
 
 
 def policy_factory(model: Path, backend: str):
-    """A function making a fresh policy of `model` (each with its own recurrent state)."""
-    if backend == "native":
-        import bilate_sim
+    """A function making a fresh policy of `model` (each with its own recurrent state).
 
-        return lambda: bilate_sim.NativePolicy(str(model))
+    The model is loaded here once, so a folder the backend cannot run raises `ModelError`
+    before any trial runs or any file is written."""
+    if backend == "native":
+        from bilate.policy import make_policy
+
+        make_policy(model, "native")  # check it loads; each trial then loads its own copy
+        return lambda: make_policy(model, "native")
     from bilate.export import load_model
     from bilate.policy import Policy
 
@@ -118,12 +125,14 @@ def batch_policy(model: Path, backend: str, timing: str) -> Callable[[int], obje
 def evaluate(config: EvalConfig, progress: bool = True) -> dict:
     """Runs every trial of every condition; writes OUT/results.json and OUT/table.md."""
     import bilate_sim
-    import torch
     from tqdm import tqdm
 
     from bilate.export import read_header
 
-    torch.set_num_threads(1)  # small batched steps: threads only add latency
+    if config.backend == "torch":
+        import torch
+
+        torch.set_num_threads(1)  # small batched steps: threads only add latency
     conditions = config.condition_list()
     method = read_header(config.model).method
     trials = [
@@ -131,9 +140,10 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
         for i, (_, path) in enumerate(conditions)
         for k in range(config.trials)
     ]
+    # Loaded before anything is shown or run: a model the backend cannot run is one line.
+    policies_for = batch_policy(config.model, config.backend, config.timing)
     bar = tqdm(total=len(trials), desc=f"eval {method}", unit="trial", disable=not progress)
     verdicts: list[list[dict]] = [[] for _ in conditions]
-    policies_for = batch_policy(config.model, config.backend, config.timing)
     period_s, latency_s = periods(config.timing)
     for start in range(0, len(trials), config.batch):
         chunk = trials[start : start + config.batch]

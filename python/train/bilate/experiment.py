@@ -261,12 +261,13 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                 priority=0 if spec.name == "sm-4ch+residual" or spec.remedy == "dagger" else 1,
             )
         )
-        evals = [("paper", p.eval, paper, "torch", "zoh")]
+        # The native backend: verdicts that do not depend on the CPU (bilate.policy).
+        evals = [("paper", p.eval, paper, "native", "zoh")]
         if heldout:
-            evals.append(("heldout", p.heldout, heldout, "torch", "zoh"))
+            evals.append(("heldout", p.heldout, heldout, "native", "zoh"))
         if spec.method == "sm-4ch":
             evals += [
-                ("paper-interp", p.eval, paper, "torch", "interp"),
+                ("paper-interp", p.eval, paper, "native", "interp"),
                 ("paper-interleaved", p.eval, paper, "native", "interleaved"),
             ]
         for label, es, conds, backend, timing in evals:

@@ -6,7 +6,6 @@ returns the contents of the command frame (`bilate.frames`, the same order):
     x = input_from_state(method, slave9)          9-dim, or (θ, θ̇) 6-dim for sm-wo-force
     z = input_norm.normalize(x)                   float64, then float32 into the LSTM
     ẑ, state = lstm.step(z, state)                the recurrent state is carried between calls
-                                                  (row 0 of a batch of 2: `step_rows`)
     y = target_norm.denormalize(ẑ)                float64
     y += residual_base(method, x)                 target "residual" only: (θs, θ̇s, -τs) for
                                                   sm-4ch, (θs, θ̇s, τs) for ss-4ch, (θs, θ̇s)
@@ -16,8 +15,20 @@ returns the contents of the command frame (`bilate.frames`, the same order):
 
 SM-4CH outputs the predicted master (θ, θ̇, τ): the slave's command as is. SS-4CH outputs the
 predicted *slave* response, τ included; the daemon's autonomous SS-4CH law negates that τ
-(τcmd = -τ̂s, DESIGN §3), so the policy does not. The native Rust policy (`crates/policy`)
-computes the same numbers (< 1e-5, tested).
+(τcmd = -τ̂s, DESIGN §3), so the policy does not.
+
+Two backends compute this (`BACKENDS`, `make_policy`):
+
+    native  the Rust LSTM of `crates/policy` (`bilate_sim.NativePolicy`): arithmetic specified
+            to the operation (f32 LSTM, f64 normalisation, fixed summation order, no fused
+            multiply-add, no dispatch on the CPU), so a model file gives the same commands
+            bit for bit on every machine. Evaluation, shared-control collection and the
+            diagnostics step this one: a verdict depends on scenario, seed, model file and
+            code only.
+    torch   `Policy` / `BatchPolicy` below: torch's CPU kernels (oneDNN/MKL) choose their
+            summation order by CPU, batch size and row, so the last bits differ between
+            machines and between a row alone and in a batch. Agrees with native to < 1e-5
+            (tested), never bit for bit.
 """
 
 from __future__ import annotations
@@ -28,30 +39,23 @@ import numpy as np
 import torch
 
 from bilate.dataset import input_from_state, residual_base
-from bilate.export import LoadedModel, ModelHeader, load_model
+from bilate.export import LoadedModel, ModelError, ModelHeader, load_model
 from bilate.frames import FULL_DIMS
 from bilate.models import State
 
-ROW_STRIDE = 2
-"""Episode i of a step is row `ROW_STRIDE * i` of the LSTM's batch (zero rows between).
-torch's CPU kernels compute rows in pairs, the second of a pair with other rounding than the
-first, and a lone row with yet another kernel: last-bit differences that a diverging closed
-loop amplifies into other verdicts. On even rows every episode is computed bit for bit alike,
-alone or in a batch of any size, so a trial's result does not depend on what runs beside it
-(tested in test_policy.py)."""
+BACKENDS: tuple[str, ...] = ("native", "torch")
+"""Policy implementations, the default first (see the module docstring)."""
 
 
 def step_rows(
     model, z: np.ndarray, state: State | None, device: torch.device
 ) -> tuple[np.ndarray, State]:
     """One LSTM step of n episodes: normalised inputs z [n, D] → (outputs [n, O] float64,
-    new state), episode i on row `ROW_STRIDE * i` (the zero rows between are dropped)."""
-    n = z.shape[0]
-    rows = np.zeros((ROW_STRIDE * n, 1, z.shape[1]), dtype=np.float32)  # [rows, T = 1, D]
-    rows[::ROW_STRIDE, 0] = z
+    new state)."""
     with torch.inference_mode():
-        hidden, state = model.lstm(torch.from_numpy(rows).to(device), state)
-        out = model.head(hidden)[::ROW_STRIDE, 0]
+        x = torch.from_numpy(np.ascontiguousarray(z[:, None, :], dtype=np.float32))
+        hidden, state = model.lstm(x.to(device), state)
+        out = model.head(hidden)[:, 0]
         return out.to("cpu", torch.float64).numpy(), state
 
 
@@ -117,8 +121,9 @@ class BatchPolicy:
     """N independent episodes of one model stepped together: one batched LSTM call per period.
 
     The batch policy of `bilate_sim.run_batch`: `reset(n)` starts n episodes, `act_batch(rows)`
-    takes their n slave 9-vectors and returns n command 9-vectors (lists of floats), the same
-    per row as `Policy.act`, bit for bit (`ROW_STRIDE`).
+    takes their n slave 9-vectors and returns n command 9-vectors (lists of floats): per row
+    what `Policy.act` gives, to torch's rounding (a batched kernel sums in another order than a
+    lone row: < 1e-6 apart, tested).
     """
 
     def __init__(self, loaded: LoadedModel, device: str | torch.device = "cpu") -> None:
@@ -158,3 +163,21 @@ class BatchPolicy:
         command = np.zeros((self._n, FULL_DIMS), dtype=np.float64)
         command[:, : y.shape[1]] = y
         return command.tolist()
+
+
+def make_policy(model: str | os.PathLike[str], backend: str = "native"):
+    """A fresh single-episode policy of the model folder (`reset()`, `act(slave9)`).
+
+    "native" gives a `bilate_sim.NativePolicy`, "torch" a `Policy`. A folder the backend cannot
+    run raises `ModelError` (one line naming the file and the field).
+    """
+    if backend == "native":
+        import bilate_sim
+
+        try:
+            return bilate_sim.NativePolicy(str(model))
+        except ValueError as exc:
+            raise ModelError(str(exc).removeprefix("model_dir: ")) from None
+    if backend == "torch":
+        return Policy.load(model)
+    raise PolicyError(f"unknown backend '{backend}' (expected {' or '.join(BACKENDS)})")

@@ -48,9 +48,9 @@ class _Recording:
 def _autonomous(model: Path, scenario: Path, seed: int, out: Path) -> tuple[Trial, dict, list]:
     import bilate_sim
 
-    from bilate.policy import Policy
+    from bilate.policy import make_policy
 
-    policy = _Recording(Policy.load(model))
+    policy = _Recording(make_policy(model, "native"))
     drive = ZohAdapter(policy)
     r = bilate_sim.run_trial(
         str(scenario),
@@ -75,7 +75,7 @@ def divergence_s(run: Trial, demo: Trial) -> float | None:
 
 def make_figures(out: Path, models: dict[str, Path], heldout_seed: int) -> dict:
     """Runs and draws everything; returns what the report cites (files, verdicts, times)."""
-    from bilate.policy import Policy
+    from bilate.policy import make_policy
 
     fig_dir = out / "figures"
     shutil.rmtree(fig_dir, ignore_errors=True)  # redrawn whole on every report
@@ -131,7 +131,7 @@ def make_figures(out: Path, models: dict[str, Path], heldout_seed: int) -> dict:
 
     info["prediction"] = {}
     for name in [n for n in models if n == "sm-4ch" or n.startswith("sm-4ch+")]:
-        policy = Policy.load(models[name])
+        policy = make_policy(models[name], "native")
         n = (demo.n_samples - 1) // STEPS_PER_PERIOD
         tf = np.array([policy.act(demo.slave[STEPS_PER_PERIOD * k]) for k in range(n)])
         run, r, commands = _autonomous(

@@ -4,6 +4,7 @@ conditions in closed loop; 60 verdicts, a table in Table III's shape, determinis
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -78,3 +79,28 @@ def test_bad_eval_input_is_one_line_and_exit_2(tmp_path: Path):
         check=False,
     )
     assert done.returncode == 2 and done.stderr.count("\n") == 1
+
+
+def test_a_model_the_native_backend_cannot_run_is_one_line_exit_2_and_writes_nothing(
+    tiny_model: Path, tmp_path: Path
+):
+    bad = tmp_path / "bad"
+    shutil.copytree(tiny_model, bad)
+    (bad / "model.safetensors").write_bytes(b"\x80\x04 a pickle, not safetensors")
+    out = tmp_path / "o"
+    argv = [sys.executable, "-m", "bilate.cli", "eval", "--model", str(bad), "--out", str(out)]
+    done = subprocess.run(argv, capture_output=True, text=True, check=False)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert "model.safetensors" in done.stderr and "Traceback" not in done.stderr
+    assert not out.exists(), "no partial results"
+
+
+def test_the_torch_backend_is_an_option_and_says_so(tiny_model: Path, tmp_path: Path):
+    res = evaluate(
+        EvalConfig(model=tiny_model, out=tmp_path / "t", trials=1, backend="torch"),
+        progress=False,
+    )
+    assert res["backend"] == "torch" and res["total"]["trials"] == 12
+    assert EvalConfig(model=tiny_model, out=tmp_path).backend == "native", "the default"
+    with pytest.raises(EvalError, match="unknown backend 'onnx'"):
+        EvalConfig(model=tiny_model, out=tmp_path, backend="onnx")

@@ -3,6 +3,7 @@ residual base and the 9-dim command layout."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +12,8 @@ import torch
 from test_export import make_model
 
 from bilate.dataset import residual_base
-from bilate.export import load_model
-from bilate.policy import BatchPolicy, Policy, PolicyError
+from bilate.export import ModelError, load_model
+from bilate.policy import BatchPolicy, Policy, PolicyError, make_policy
 
 
 def sequence_reference(policy: Policy, slave: np.ndarray) -> np.ndarray:
@@ -81,15 +82,13 @@ def test_bad_states_are_refused_and_leave_the_state(tmp_path: Path) -> None:
     bad[2] = np.nan
     with pytest.raises(PolicyError, match="NaN"):
         policy.act(bad)
-    np.testing.assert_array_equal(policy.act(x), twin.act(x))
+    np.testing.assert_allclose(policy.act(x), twin.act(x), rtol=0, atol=1e-7)
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 60])
-def test_a_batch_computes_every_episode_as_a_policy_alone_bit_for_bit(
-    tmp_path: Path, n: int
-) -> None:
-    """BatchPolicy row i = Policy episode i, exactly (not to rounding), for any batch size:
-    a trial's result cannot depend on what runs beside it (`bilate.policy.ROW_STRIDE`)."""
+def test_a_batch_computes_every_episode_as_a_policy_alone(tmp_path: Path, n: int) -> None:
+    """BatchPolicy row i = Policy episode i to torch's rounding, for any batch size (not bit
+    for bit: oneDNN/MKL sum a batch in another order than a lone row, by CPU)."""
     make_model(tmp_path / "m", "sm-4ch", "residual", seed=5, hidden_size=50)  # paper size
     loaded = load_model(tmp_path / "m")
     batch = BatchPolicy(loaded)
@@ -99,7 +98,7 @@ def test_a_batch_computes_every_episode_as_a_policy_alone_bit_for_bit(
     for rows in slaves:
         got = np.asarray(batch.act_batch(rows.tolist()))
         want = np.stack([p.act(r) for p, r in zip(alone, rows, strict=True)])
-        np.testing.assert_array_equal(got, want)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-6)
 
 
 def test_a_batch_refuses_wrong_shapes_and_nan(tmp_path: Path) -> None:
@@ -114,3 +113,45 @@ def test_a_batch_refuses_wrong_shapes_and_nan(tmp_path: Path) -> None:
     bad[2, 4] = np.inf
     with pytest.raises(PolicyError, match="episode 2"):
         batch.act_batch(bad)
+
+
+@pytest.mark.parametrize(
+    ("method", "target"),
+    [("sm-4ch", "absolute"), ("ss-4ch", "residual"), ("sm-wo-force", "residual")],
+)
+def test_the_native_and_torch_backends_agree_to_1e_5(tmp_path: Path, method: str, target: str):
+    """make_policy's two backends on one file: the same commands to < 1e-5 over 300 steps with
+    carried state and a reset (torch rounds by CPU, so never compared bit for bit)."""
+    make_model(tmp_path / "m", method, target, seed=8, hidden_size=50)
+    native, torch_policy = make_policy(tmp_path / "m"), make_policy(tmp_path / "m", "torch")
+    assert type(native).__name__ == "NativePolicy", "native is the default backend"
+    slave = np.random.default_rng(9).normal(scale=0.5, size=(300, 9))
+    worst = 0.0
+    for k, s in enumerate(slave):
+        if k == 150:
+            native.reset()
+            torch_policy.reset()
+        a, b = np.asarray(native.act(s.tolist())), torch_policy.act(s)
+        worst = max(worst, float(np.abs(a - b).max()))
+    assert worst < 1e-5, worst
+
+
+def test_a_model_the_native_backend_cannot_run_is_one_line_naming_file_and_field(
+    tmp_path: Path,
+):
+    make_model(tmp_path / "m")
+    header = tmp_path / "m" / "model.json"
+    good = header.read_text()
+    text = json.loads(good)
+    text["hidden_size"] = 0
+    header.write_text(json.dumps(text))
+    with pytest.raises(ModelError) as err:
+        make_policy(tmp_path / "m")
+    message = str(err.value)
+    assert "\n" not in message and "model.json" in message and "hidden_size" in message
+    header.write_text(good)
+    (tmp_path / "m" / "model.safetensors").write_bytes(b"\x80\x04 not safetensors")
+    with pytest.raises(ModelError, match=r"model\.safetensors"):
+        make_policy(tmp_path / "m")
+    with pytest.raises(PolicyError, match="unknown backend 'onnx'"):
+        make_policy(tmp_path / "m", "onnx")
