@@ -641,38 +641,9 @@ impl DaemonConfig {
 }
 
 /// One line naming the key of a TOML/serde error: `unknown field `perod_s` in [loop]`, or
-/// `` `loop.period_s`: invalid type: … ``.
+/// `` `loop.period_s`: invalid type: … `` (shared with the scenario parser).
 pub fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
-    let message = e.message().lines().next().unwrap_or("invalid TOML").trim().to_string();
-    let Some(span) = e.span() else { return message };
-    let start = span.start.min(text.len());
-    let before = &text[..start];
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    let line =
-        &text[line_start..text[line_start..].find('\n').map_or(text.len(), |i| line_start + i)];
-    let table = before[..line_start]
-        .lines()
-        .rev()
-        .map(str::trim)
-        .find(|l| l.starts_with('['))
-        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
-        .filter(|_| !line.trim_start().starts_with('['));
-    if message.starts_with("unknown field") {
-        let short = message.split(", expected").next().unwrap_or(&message).to_string();
-        return match table {
-            Some(t) => format!("{short} in [{t}]"),
-            None if line.trim_start().starts_with('[') => format!("{short} in {}", line.trim()),
-            None => format!("{short} at the top level"),
-        };
-    }
-    let key = line.split_once('=').map(|(k, _)| k.trim().trim_matches('"').to_string());
-    match (table, key) {
-        (Some(t), Some(k)) if !line.trim_start().starts_with('[') => {
-            format!("`{t}.{k}`: {message}")
-        }
-        (None, Some(k)) if !line.trim_start().starts_with('[') => format!("`{k}`: {message}"),
-        _ => format!("{message} (line {})", before.matches('\n').count() + 1),
-    }
+    sim_touch::ranges::describe_toml_error(text, e)
 }
 
 #[cfg(test)]

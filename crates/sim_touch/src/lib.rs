@@ -4,17 +4,20 @@
 //! lock-step trial runner.
 
 pub mod contact;
+pub mod files;
 pub mod food;
 pub mod geometry;
 pub mod judge;
 pub mod observe;
 pub mod operator;
 pub mod partner;
+pub mod ranges;
 #[cfg(feature = "record")]
 pub mod record;
 pub mod replay;
 pub mod rng;
 pub mod scenario;
+mod scenario_ranges;
 pub mod scene;
 pub mod stepper;
 pub mod trial;

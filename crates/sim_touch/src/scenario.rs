@@ -8,7 +8,10 @@ use dynamics::PlantOptions;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::files::{OpenRegularError, open_regular};
 use crate::food::FoodParams;
+use crate::ranges::check_serialized;
+pub use crate::scenario_ranges::SCENARIO_RANGES;
 
 /// One trial's world and humans.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -231,6 +234,14 @@ pub enum ScenarioError {
         /// The limit [bytes].
         max_bytes: u64,
     },
+    /// The path is a FIFO, socket, device or directory (refused before opening it).
+    #[error("{path}: not a scenario file: {what}")]
+    NotRegular {
+        /// File.
+        path: String,
+        /// What it is instead ("a FIFO", …).
+        what: &'static str,
+    },
     /// Not valid TOML, an unknown key, or a wrong type.
     #[error("{path}: {message}")]
     Parse {
@@ -256,15 +267,21 @@ pub enum ScenarioError {
 pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
 
 impl Scenario {
-    /// Reads and validates a scenario file (at most [`MAX_SCENARIO_BYTES`]).
+    /// Reads and validates a scenario file (a regular file of at most
+    /// [`MAX_SCENARIO_BYTES`]; a FIFO, socket, device or directory is refused without
+    /// blocking).
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         use std::io::Read;
         let shown = path.display().to_string();
         let io = |source| ScenarioError::Io { path: shown.clone(), source };
+        let file = open_regular(path).map_err(|e| match e {
+            OpenRegularError::Io(source) => io(source),
+            OpenRegularError::NotRegular(what) => {
+                ScenarioError::NotRegular { path: shown.clone(), what }
+            }
+        })?;
         let mut text = String::new();
-        std::fs::File::open(path)
-            .and_then(|f| f.take(MAX_SCENARIO_BYTES + 1).read_to_string(&mut text))
-            .map_err(io)?;
+        file.take(MAX_SCENARIO_BYTES + 1).read_to_string(&mut text).map_err(io)?;
         if text.len() as u64 > MAX_SCENARIO_BYTES {
             return Err(ScenarioError::TooLarge { path: shown, max_bytes: MAX_SCENARIO_BYTES });
         }
@@ -293,69 +310,15 @@ impl Scenario {
             key: key.to_owned(),
             reason: reason.to_owned(),
         };
-        if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= 600.0) {
-            return Err(bad("duration_s", "must be within (0, 600] s"));
-        }
+        // Every number within its documented range (SCENARIO_RANGES, docs/ranges.md).
+        check_serialized(self, SCENARIO_RANGES).map_err(|e| bad(&e.key, &e.reason))?;
         let food = self.food.resolve().map_err(|(k, r)| bad(&format!("food.{k}"), &r))?;
         if let Some((k, r)) = food.invalid_field() {
             return Err(bad(&format!("food.{k}"), r));
         }
         let w = &self.world;
-        let positive = [
-            ("world.plate_radius_m", w.plate_radius_m),
-            ("world.plate_height_m", w.plate_height_m),
-            ("world.plate_rim_height_m", w.plate_rim_height_m),
-            ("world.plate_rim_width_m", w.plate_rim_width_m),
-            ("world.plate_distance_m", w.plate_distance_m),
-            ("world.spoon_length_m", w.spoon_length_m),
-            ("world.spoon_flat_radius_m", w.spoon_flat_radius_m),
-            ("world.spoon_lip_radius_m", w.spoon_lip_radius_m),
-            ("world.spoon_lip_slope_rad", w.spoon_lip_slope_rad),
-            ("partner.stiffness_n_m", self.partner.stiffness_n_m),
-            ("partner.damping_n_s_m", self.partner.damping_n_s_m),
-            ("partner.mass_kg", self.partner.mass_kg),
-            ("partner.transport_s", self.partner.transport_s),
-            ("partner.speed_scale", self.partner.speed_scale),
-            ("partner.press_force_n", self.partner.press_force_n),
-            ("partner.pushback_s", self.partner.pushback_s),
-        ];
-        for (key, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(bad(key, "must be positive"));
-            }
-        }
-        let non_negative = [
-            ("world.plate_raise_m", w.plate_raise_m),
-            ("world.spoon_extension_m", w.spoon_extension_m),
-            ("world.food_jitter_m", w.food_jitter_m),
-            ("partner.delay_s", self.partner.delay_s),
-            ("partner.speed_jitter", self.partner.speed_jitter),
-            ("partner.hesitation_s", self.partner.hesitation_s),
-            ("partner.pushback_rad", self.partner.pushback_rad),
-            ("partner.pushback_press_m", self.partner.pushback_press_m),
-            ("operator.visual_delay_s", self.operator.visual_delay_s),
-            ("operator.haptic_delay_s", self.operator.haptic_delay_s),
-            ("operator.yield_rad_s_per_n_m", self.operator.yield_rad_s_per_n_m),
-            ("operator.timing_jitter_s", self.operator.timing_jitter_s),
-        ];
-        for (key, v) in non_negative {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(bad(key, "must be non-negative"));
-            }
-        }
         if w.spoon_flat_radius_m >= w.spoon_lip_radius_m {
             return Err(bad("world.spoon_flat_radius_m", "must be below spoon_lip_radius_m"));
-        }
-        if self.partner.speed_jitter >= 0.9 {
-            return Err(bad("partner.speed_jitter", "must be below 0.9"));
-        }
-        // (The delays size the humans' history buffers: 1 ms a slot.)
-        let o = &self.operator;
-        if self.partner.delay_s > 1.0 || o.visual_delay_s > 1.0 || o.haptic_delay_s > 1.0 {
-            return Err(bad("delay_s", "human delays above 1 s are not modelled"));
-        }
-        if self.plant.substeps == 0 || self.plant.substeps > 100 {
-            return Err(bad("plant.substeps", "must be within 1..=100"));
         }
         Ok(())
     }
@@ -420,15 +383,16 @@ impl FoodSpec {
     }
 }
 
-/// toml's multi-line error as one line: "message (line N)".
+/// toml's multi-line error as one line naming the key: "`partner.pushbacks`: message
+/// (line N)".
 fn one_line_toml_error(e: &toml::de::Error, text: &str) -> String {
-    let message = e.message().trim().replace('\n', " ");
+    let message = crate::ranges::describe_toml_error(text, e);
     match e.span() {
-        Some(span) => {
+        Some(span) if !message.contains("(line ") => {
             let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
             format!("{message} (line {line})")
         }
-        None => message,
+        _ => message,
     }
 }
 

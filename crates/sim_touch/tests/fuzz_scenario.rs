@@ -195,7 +195,15 @@ fn hostile_scenarios_never_panic_or_hang() {
 
 #[test]
 fn endless_and_huge_scenario_files_are_refused_not_read() {
+    // A device is refused from its metadata, before it is opened.
     let err = Scenario::load(std::path::Path::new("/dev/zero")).expect_err("endless file");
+    assert!(matches!(err, sim_touch::ScenarioError::NotRegular { .. }), "{err}");
+    assert_eq!(err.to_string(), "/dev/zero: not a scenario file: a character device");
+    // A regular file above the limit is read only up to it.
+    let path = std::env::temp_dir().join(format!("bilate-huge-{}.toml", std::process::id()));
+    let big = vec![b'#'; (sim_touch::scenario::MAX_SCENARIO_BYTES + 10) as usize];
+    std::fs::write(&path, big).unwrap();
+    let err = Scenario::load(&path).expect_err("huge file");
+    std::fs::remove_file(&path).unwrap();
     assert!(matches!(err, sim_touch::ScenarioError::TooLarge { .. }), "{err}");
-    assert!(err.to_string().starts_with("/dev/zero: not a scenario file"), "{err}");
 }
