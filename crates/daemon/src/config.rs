@@ -17,7 +17,10 @@ use bilateral::{ControllerConfig, Method, Mode, Staleness};
 use dynamics::{PlantOptions, Vector3};
 use recorder::RecorderConfig;
 use serde::{Deserialize, Serialize};
+use sim_touch::ranges::show;
 use thiserror::Error;
+
+pub use crate::config_ranges::{CONFIG_RANGES, MAX_RUN_DURATION_S};
 
 /// The whole daemon configuration (one TOML file).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -419,6 +422,14 @@ pub enum ConfigError {
         /// The limit [bytes].
         max_bytes: u64,
     },
+    /// The path is a FIFO, socket, device or directory (refused before opening it).
+    #[error("{}: not a config file: {what}", path.display())]
+    NotRegular {
+        /// The file.
+        path: PathBuf,
+        /// What it is instead ("a FIFO", …).
+        what: &'static str,
+    },
     /// The TOML does not parse or does not fit the schema (unknown key, wrong type).
     #[error("{}: {message}", path.display())]
     Parse {
@@ -452,22 +463,21 @@ fn invalid(key: &str, reason: impl Into<String>) -> InvalidValue {
     InvalidValue { key: key.into(), reason: reason.into() }
 }
 
-fn positive(key: &str, v: f64) -> Result<(), InvalidValue> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(key, format!("must be a positive finite number, got {v}")))
-    }
-}
-
 impl DaemonConfig {
-    /// Reads (at most [`MAX_CONFIG_BYTES`]), parses and validates a config file.
+    /// Reads (a regular file of at most [`MAX_CONFIG_BYTES`]; a FIFO, socket, device or
+    /// directory is refused without blocking), parses and validates a config file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        use sim_touch::files::{OpenRegularError, open_regular};
         use std::io::Read;
+        let read = |source| ConfigError::Read { path: path.to_path_buf(), source };
+        let file = open_regular(path).map_err(|e| match e {
+            OpenRegularError::Io(source) => read(source),
+            OpenRegularError::NotRegular(what) => {
+                ConfigError::NotRegular { path: path.to_path_buf(), what }
+            }
+        })?;
         let mut text = String::new();
-        std::fs::File::open(path)
-            .and_then(|f| f.take(MAX_CONFIG_BYTES + 1).read_to_string(&mut text))
-            .map_err(|source| ConfigError::Read { path: path.to_path_buf(), source })?;
+        file.take(MAX_CONFIG_BYTES + 1).read_to_string(&mut text).map_err(read)?;
         if text.len() as u64 > MAX_CONFIG_BYTES {
             let path = path.to_path_buf();
             return Err(ConfigError::TooLarge { path, max_bytes: MAX_CONFIG_BYTES });
@@ -504,79 +514,60 @@ impl DaemonConfig {
         toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialise config: {e}\n"))
     }
 
-    /// Checks every value; the error names the key.
+    /// Checks every value; the error names the key. Every number first against its
+    /// documented range ([`CONFIG_RANGES`], docs/ranges.md), then the rules between keys.
     pub fn validate(&self) -> Result<(), InvalidValue> {
+        sim_touch::ranges::check_serialized(self, CONFIG_RANGES)
+            .map_err(|e| invalid(&e.key, e.reason))?;
         let l = &self.control;
-        positive("loop.period_s", l.period_s)?;
-        if l.period_s > 0.1 {
-            return Err(invalid(
-                "loop.period_s",
-                format!("must be at most 0.1 s, got {}", l.period_s),
-            ));
-        }
-        positive("loop.stats_window_s", l.stats_window_s)?;
         if l.stats_window_s < l.period_s {
             return Err(invalid("loop.stats_window_s", "must be at least one loop period"));
         }
         let i = &self.ipc;
-        if i.prefix.is_empty() || i.prefix.len() > 200 || i.prefix.chars().any(char::is_whitespace)
+        if i.prefix.is_empty()
+            || i.prefix.len() > 200
+            || i.prefix.chars().any(|c| c.is_whitespace() || c.is_control())
         {
-            return Err(invalid("ipc.prefix", "must be 1..=200 characters without spaces"));
+            return Err(invalid(
+                "ipc.prefix",
+                "must be 1..=200 characters without spaces or control characters",
+            ));
         }
-        positive("ipc.policy_period_s", i.policy_period_s)?;
+        let names = crate::ipc::ServiceNames::new(&i.prefix);
+        for name in [&names.state, &names.command, &names.control] {
+            if let Err(e) = iceoryx2::prelude::ServiceName::new(name) {
+                return Err(invalid("ipc.prefix", format!("gives no valid service name: {e:?}")));
+            }
+        }
         let ratio = i.policy_period_s / l.period_s;
         if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0) {
             return Err(invalid(
                 "ipc.policy_period_s",
                 format!(
                     "must be an integer multiple of loop.period_s ({} s), got {}",
-                    l.period_s, i.policy_period_s
+                    show(l.period_s),
+                    show(i.policy_period_s)
                 ),
-            ));
-        }
-        if !(1..=64).contains(&i.command_buffer) {
-            return Err(invalid(
-                "ipc.command_buffer",
-                format!("must be in 1..=64, got {}", i.command_buffer),
-            ));
-        }
-        if !(1..=64).contains(&i.max_clients) {
-            return Err(invalid(
-                "ipc.max_clients",
-                format!("must be in 1..=64, got {}", i.max_clients),
-            ));
-        }
-        if !(10..=10_000).contains(&i.io_poll_us) {
-            return Err(invalid(
-                "ipc.io_poll_us",
-                format!("must be in 10..=10000, got {}", i.io_poll_us),
             ));
         }
         let w = &self.watchdog;
         let hold = w.hold_after_s.unwrap_or(3.0 * i.policy_period_s);
-        positive("watchdog.hold_after_s", hold)?;
-        positive("watchdog.safe_stop_after_s", w.safe_stop_after_s)?;
         if w.safe_stop_after_s < hold {
             return Err(invalid(
                 "watchdog.safe_stop_after_s",
-                format!("must be at least watchdog.hold_after_s ({hold} s)"),
+                format!("must be at least watchdog.hold_after_s ({} s)", show(hold)),
             ));
         }
-        if !(1..=64).contains(&w.seq_window) {
-            return Err(invalid(
-                "watchdog.seq_window",
-                format!("must be in 1..=64, got {}", w.seq_window),
-            ));
-        }
-        let r = &self.rt;
-        if !(1..=99).contains(&r.priority) {
-            return Err(invalid("rt.priority", format!("must be in 1..=99, got {}", r.priority)));
-        }
-        if let Some(cpu) = r.cpu_affinity.iter().find(|c| **c >= libc::CPU_SETSIZE as usize) {
-            return Err(invalid("rt.cpu_affinity", format!("CPU {cpu} is out of range")));
-        }
-        if self.recording.file_prefix.is_empty() || self.recording.file_prefix.contains('/') {
+        if self.recording.file_prefix.is_empty()
+            || self.recording.file_prefix.contains('/')
+            || self.recording.file_prefix.chars().any(char::is_control)
+        {
             return Err(invalid("recording.file_prefix", "must be a non-empty file name stem"));
+        }
+        if self.recording.dir.as_os_str().is_empty()
+            || self.recording.dir.as_os_str().as_encoded_bytes().contains(&0)
+        {
+            return Err(invalid("recording.dir", "must be a non-empty path without NUL"));
         }
         self.recording.recorder.validate().map_err(|e| {
             let text = e.to_string();
@@ -599,6 +590,23 @@ impl DaemonConfig {
             };
             invalid(&key, text.trim_start_matches(&first).trim().to_string())
         })?;
+        let limits = &self.controller.safety.joint_limits;
+        for (key, [lo, hi]) in [
+            ("controller.safety.joint_limits.theta1_rad", limits.theta1_rad),
+            ("controller.safety.joint_limits.theta2_rad", limits.theta2_rad),
+            ("controller.safety.joint_limits.theta32_rad", limits.theta32_rad),
+        ] {
+            if lo >= hi {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "must be [low, high] with low < high, got [{}, {}]",
+                        show(lo),
+                        show(hi)
+                    ),
+                ));
+            }
+        }
         if self.backend.kind == BackendKind::SimTouch {
             if let Err(e) = sim_touch::Scenario::load(&self.backend.sim_touch.scenario) {
                 return Err(invalid("backend.sim_touch.scenario", e.to_string()));
@@ -608,7 +616,7 @@ impl DaemonConfig {
         if (obs - l.period_s).abs() > 1e-12 {
             return Err(invalid(
                 "controller.observer.period_s",
-                format!("({obs} s) must equal loop.period_s ({} s)", l.period_s),
+                format!("({} s) must equal loop.period_s ({} s)", show(obs), show(l.period_s)),
             ));
         }
         let sim = &self.backend.sim;
@@ -616,24 +624,8 @@ impl DaemonConfig {
             ("backend.sim.master_theta0_rad", sim.master_theta0_rad),
             ("backend.sim.slave_theta0_rad", sim.slave_theta0_rad),
         ] {
-            let t = Vector3::from(v);
-            if !t.iter().all(|x| x.is_finite()) || !self.controller.safety.joint_limits.contains(&t)
-            {
+            if !self.controller.safety.joint_limits.contains(&Vector3::from(v)) {
                 return Err(invalid(key, format!("{v:?} is outside the joint limits")));
-            }
-        }
-        if sim.plant.substeps == 0 || sim.plant.substeps > 1000 {
-            return Err(invalid("backend.sim.plant.substeps", "must be in 1..=1000"));
-        }
-        let op = &sim.operator;
-        positive("backend.sim.operator.path_period_s", op.path_period_s)?;
-        for (key, v) in [
-            ("backend.sim.operator.stiffness_n_m_rad", op.stiffness_n_m_rad),
-            ("backend.sim.operator.damping_n_m_s", op.damping_n_m_s),
-            ("backend.sim.operator.amplitude_rad", op.amplitude_rad),
-        ] {
-            if !v.iter().all(|x| x.is_finite() && *x >= 0.0) {
-                return Err(invalid(key, format!("must be finite and non-negative, got {v:?}")));
             }
         }
         Ok(())
@@ -686,7 +678,7 @@ mod tests {
             ("[ipc]\nprefix = \"\"\n", "`ipc.prefix`"),
             ("[watchdog]\nsafe_stop_after_s = 0.01\n", "`watchdog.safe_stop_after_s`"),
             ("[rt]\npriority = 0\n", "`rt.priority`"),
-            ("[controller.gains]\nkp_1_s2 = -1.0\n", "`controller.gains`"),
+            ("[controller.gains]\nkp_1_s2 = -1.0\n", "`controller.gains.kp_1_s2`"),
             ("[controller.observer]\ng_dob_rad_s = 900.0\n", "`controller.observer.g_dob_rad_s`"),
             ("[loop]\nperiod_s = 0.002\n", "`controller.observer.period_s`"),
             (

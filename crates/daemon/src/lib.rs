@@ -10,6 +10,7 @@ pub mod backend;
 pub mod backend_touch;
 pub mod clock;
 pub mod config;
+mod config_ranges;
 pub mod control;
 pub mod events;
 pub mod ipc;

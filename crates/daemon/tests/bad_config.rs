@@ -22,7 +22,7 @@ fn bad_configs_exit_2_naming_the_key_before_anything_starts() {
             "[loop]\nperiod_s = \"fast\"\n",
             "`loop.period_s`: invalid type: string \"fast\", expected f64",
         ),
-        ("[loop]\nperiod_s = 0.0\n", "`loop.period_s` must be a positive finite number, got 0"),
+        ("[loop]\nperiod_s = 0.0\n", "`loop.period_s` must be within (0, 0.1], got 0"),
         ("[ipc]\npolicy_period_s = 0\n", "`ipc.policy_period_s`"),
         ("[rt]\npriority = \"high\"\n", "`rt.priority`: invalid type"),
         (

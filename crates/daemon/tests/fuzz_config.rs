@@ -274,6 +274,12 @@ fn damaged_example_configs_never_panic_or_hang() {
 #[test]
 fn endless_config_and_scenario_files_are_refused_not_read() {
     let err = DaemonConfig::load(Path::new("/dev/zero")).expect_err("endless file");
+    assert!(matches!(err, daemon::config::ConfigError::NotRegular { .. }), "{err}");
+    assert_eq!(err.to_string(), "/dev/zero: not a config file: a character device");
+    let dir = tempfile::tempdir().unwrap();
+    let huge = dir.path().join("huge.toml");
+    std::fs::write(&huge, vec![b'#'; (daemon::config::MAX_CONFIG_BYTES + 10) as usize]).unwrap();
+    let err = DaemonConfig::load(&huge).expect_err("huge file");
     assert!(matches!(err, daemon::config::ConfigError::TooLarge { .. }), "{err}");
     let text = "[backend]\nkind = \"sim-touch\"\n\n[backend.sim_touch]\nscenario = \"/dev/zero\"\n";
     let err = check(text.to_string()).expect("refused within the bound");

@@ -134,25 +134,77 @@ pub fn check_serialized<T: serde::Serialize>(typed: &T, rows: &[Row]) -> Result<
     check(&value, rows)
 }
 
-/// Every dotted key with a number in `value` (array elements under their array's key), in
-/// order, without repeats.
-pub fn numeric_keys(value: &toml::Value) -> Vec<String> {
-    fn collect(v: &toml::Value, path: &str, out: &mut Vec<String>) {
+/// One step from a TOML value into it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Step {
+    /// A table's key.
+    Key(String),
+    /// An array's index.
+    Index(usize),
+}
+
+/// A number somewhere in a TOML value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Leaf {
+    /// Dotted key (array elements under their array's key), as in a range table.
+    pub key: String,
+    /// How to reach it.
+    pub path: Vec<Step>,
+    /// A TOML integer (else a float).
+    pub integer: bool,
+}
+
+/// Every number in `value`, in order (for tests that try bad values on each).
+pub fn numeric_leaves(value: &toml::Value) -> Vec<Leaf> {
+    fn collect(v: &toml::Value, key: &str, path: &mut Vec<Step>, out: &mut Vec<Leaf>) {
         match v {
             toml::Value::Table(t) => {
                 for (k, x) in t {
-                    collect(x, &join(path, k), out);
+                    path.push(Step::Key(k.clone()));
+                    collect(x, &join(key, k), path, out);
+                    path.pop();
                 }
             }
-            toml::Value::Array(a) => a.iter().for_each(|x| collect(x, path, out)),
-            toml::Value::Integer(_) | toml::Value::Float(_) if !out.iter().any(|k| k == path) => {
-                out.push(path.to_owned());
+            toml::Value::Array(a) => {
+                for (i, x) in a.iter().enumerate() {
+                    path.push(Step::Index(i));
+                    collect(x, key, path, out);
+                    path.pop();
+                }
+            }
+            toml::Value::Integer(_) | toml::Value::Float(_) => {
+                out.push(Leaf { key: key.to_owned(), path: path.clone(), integer: v.is_integer() })
             }
             _ => {}
         }
     }
     let mut out = Vec::new();
-    collect(value, "", &mut out);
+    collect(value, "", &mut Vec::new(), &mut out);
+    out
+}
+
+/// `value` with the number at `leaf` replaced by `with`.
+pub fn with_leaf(value: &toml::Value, leaf: &Leaf, with: toml::Value) -> toml::Value {
+    let mut out = value.clone();
+    let mut at = &mut out;
+    for step in &leaf.path {
+        at = match step {
+            Step::Key(k) => &mut at[k.as_str()],
+            Step::Index(i) => &mut at[*i],
+        };
+    }
+    *at = with;
+    out
+}
+
+/// Every dotted key with a number in `value`, in order, without repeats.
+pub fn numeric_keys(value: &toml::Value) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for leaf in numeric_leaves(value) {
+        if !out.contains(&leaf.key) {
+            out.push(leaf.key);
+        }
+    }
     out
 }
 
@@ -206,7 +258,8 @@ pub fn markdown(rows: &[Row]) -> String {
 /// One line naming the key of a TOML/serde error: `unknown field `perod_s` in [loop]`, or
 /// `` `loop.period_s`: invalid type: … ``.
 pub fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
-    let message = e.message().lines().next().unwrap_or("invalid TOML").trim().to_string();
+    let message = e.message().lines().next().unwrap_or("invalid TOML").trim();
+    let message = shorten_numbers(message);
     let Some(span) = e.span() else { return message };
     let start = span.start.min(text.len());
     let before = &text[..start];
@@ -238,6 +291,27 @@ pub fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
     }
 }
 
+/// `text` with every number of more than 20 digits (serde prints floats in full: 1e300 as
+/// 301 digits) in its shortest form (`1e300`).
+pub fn shorten_numbers(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(start) = rest.find(|c: char| c.is_ascii_digit()) {
+        out.push_str(&rest[..start]);
+        let len = rest[start..]
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .unwrap_or(rest.len() - start);
+        let digits = &rest[start..start + len];
+        match digits.parse::<f64>() {
+            Ok(v) if len > 20 => out.push_str(&show(v)),
+            _ => out.push_str(digits),
+        }
+        rest = &rest[start + len..];
+    }
+    out.push_str(rest);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -255,6 +329,8 @@ mod tests {
         assert_eq!(Range::closed(1.0, 64.0).or_inf().to_string(), "[1, 64] or inf");
         assert_eq!(show(1e300), "1e300");
         assert_eq!(show(f64::MAX), "1.7976931348623157e308");
+        let long = format!("floating point `-{:.1}`, expected u32 (line 3)", 1e300);
+        assert_eq!(shorten_numbers(&long), "floating point `-1e300`, expected u32 (line 3)");
     }
 
     #[test]

@@ -24,54 +24,6 @@ fn full_scenario() -> toml::Value {
     v
 }
 
-/// Every numeric leaf: (dotted key, path of table keys and array indexes, is integer).
-fn leaves(
-    v: &toml::Value,
-    key: &str,
-    path: &mut Vec<Step>,
-    out: &mut Vec<(String, Vec<Step>, bool)>,
-) {
-    match v {
-        toml::Value::Table(t) => {
-            for (k, x) in t {
-                path.push(Step::Key(k.clone()));
-                let dotted = if key.is_empty() { k.clone() } else { format!("{key}.{k}") };
-                leaves(x, &dotted, path, out);
-                path.pop();
-            }
-        }
-        toml::Value::Array(a) => {
-            for (i, x) in a.iter().enumerate() {
-                path.push(Step::Index(i));
-                leaves(x, key, path, out);
-                path.pop();
-            }
-        }
-        toml::Value::Integer(_) => out.push((key.to_owned(), path.clone(), true)),
-        toml::Value::Float(_) => out.push((key.to_owned(), path.clone(), false)),
-        _ => {}
-    }
-}
-
-#[derive(Debug, Clone)]
-enum Step {
-    Key(String),
-    Index(usize),
-}
-
-fn replaced(base: &toml::Value, path: &[Step], with: toml::Value) -> toml::Value {
-    let mut v = base.clone();
-    let mut at = &mut v;
-    for step in path {
-        at = match step {
-            Step::Key(k) => at.get_mut(k.as_str()).unwrap(),
-            Step::Index(i) => at.get_mut(*i).unwrap(),
-        };
-    }
-    *at = with;
-    v
-}
-
 fn bad_values(integer: bool) -> Vec<(toml::Value, f64)> {
     use toml::Value as V;
     let floats = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 0.0, -1.0, -1e300, 1e300, f64::MAX];
@@ -87,15 +39,15 @@ fn bad_values(integer: bool) -> Vec<(toml::Value, f64)> {
 #[test]
 fn every_number_outside_its_documented_range_is_refused_naming_its_key() {
     let base = full_scenario();
-    let mut all = Vec::new();
-    leaves(&base, "", &mut Vec::new(), &mut all);
+    let all = ranges::numeric_leaves(&base);
     assert!(all.len() >= 50, "{} numeric leaves", all.len());
     let (mut refused, mut accepted) = (0, 0);
-    for (key, path, integer) in &all {
+    for leaf in &all {
+        let key = &leaf.key;
         let row: &Row = ranges::row(SCENARIO_RANGES, key)
             .unwrap_or_else(|| panic!("`{key}` has no row in SCENARIO_RANGES"));
-        for (value, as_f64) in bad_values(*integer) {
-            let text = toml::to_string(&replaced(&base, path, value.clone())).unwrap();
+        for (value, as_f64) in bad_values(leaf.integer) {
+            let text = toml::to_string(&ranges::with_leaf(&base, leaf, value.clone())).unwrap();
             match Scenario::from_toml(&text, "leaf.toml") {
                 Ok(s) => {
                     // A float in an integer field never parses; so `as_f64` is the value.
@@ -118,6 +70,7 @@ fn every_number_outside_its_documented_range_is_refused_naming_its_key() {
                         "`{key}` = {value}: the error must name the key: {e}"
                     );
                     assert_eq!(e.lines().count(), 1, "{e}");
+                    assert!(e.len() < 300, "`{key}` = {value}: a short message: {e}");
                     refused += 1;
                 }
             }
