@@ -33,9 +33,11 @@ pub fn main(args: Args) -> ExitCode {
             );
             ExitCode::SUCCESS
         }
-        Err(e @ (RecoverError::Input(_) | RecoverError::OutputExists { .. })) => {
-            crate::fail(crate::EXIT_BAD_INPUT, e)
-        }
+        Err(
+            e @ (RecoverError::Input(_)
+            | RecoverError::Empty { .. }
+            | RecoverError::OutputExists { .. }),
+        ) => crate::fail(crate::EXIT_BAD_INPUT, e),
         Err(e) => crate::fail(1, e),
     }
 }

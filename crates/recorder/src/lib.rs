@@ -15,6 +15,7 @@ pub mod channel;
 pub mod config;
 pub mod decode;
 pub mod encode;
+mod files;
 mod json;
 pub mod output;
 pub mod read;

@@ -13,6 +13,7 @@ use thiserror::Error;
 use crate::channel::Topic;
 use crate::config::{CONFIG_ATTACHMENT, RUN_METADATA_NAME, RunMetadata, SCENARIO_ATTACHMENT};
 use crate::decode::{self, DecodeError, Decoded, JointsHalf, TorquesHalf};
+use crate::files::OpenRegularError;
 use crate::scan::{AttachmentData, Item, ScanError, Scanner};
 use crate::types::{
     CommandFrameRecord, CommandSample, Device, DeviceSample, EventRecord, LoopStatsRecord,
@@ -29,6 +30,14 @@ pub enum ReadError {
         path: PathBuf,
         /// The I/O error.
         source: std::io::Error,
+    },
+    /// The path is a FIFO, socket, device or directory (refused before opening it).
+    #[error("{}: not a recording: {what}", path.display())]
+    NotRegular {
+        /// The file.
+        path: PathBuf,
+        /// What it is instead ("a FIFO", …).
+        what: &'static str,
     },
     /// The file does not start with the MCAP magic.
     #[error("{}: not an MCAP file (bad magic)", path.display())]
@@ -216,7 +225,7 @@ pub fn read_file_tolerant(path: impl AsRef<Path>) -> Result<Recording, ReadError
 fn check_end_magic(path: &Path) -> Result<(), ReadError> {
     use std::io::{Read, Seek, SeekFrom};
     let io = |source| ReadError::Io { path: path.to_path_buf(), source };
-    let mut f = File::open(path).map_err(io)?;
+    let mut f = open_input(path)?;
     let len = f.metadata().map_err(io)?.len();
     let magic = mcap::MAGIC.len() as u64;
     if len < 2 * magic {
@@ -288,9 +297,20 @@ pub(crate) fn open_scan(
     strict: bool,
 ) -> Result<(Scanner<BufReader<File>>, u64), ReadError> {
     let io = |source| ReadError::Io { path: path.to_path_buf(), source };
-    let file = File::open(path).map_err(io)?;
+    let file = open_input(path)?;
     let len = file.metadata().map_err(io)?.len();
     Ok((Scanner::new(BufReader::with_capacity(256 * 1024, file), len, strict), len))
+}
+
+/// Opens a recording if it is a regular file (a FIFO, socket, device or directory is refused
+/// without blocking).
+fn open_input(path: &Path) -> Result<File, ReadError> {
+    crate::files::open_regular(path).map_err(|e| match e {
+        OpenRegularError::Io(source) => ReadError::Io { path: path.to_path_buf(), source },
+        OpenRegularError::NotRegular(what) => {
+            ReadError::NotRegular { path: path.to_path_buf(), what }
+        }
+    })
 }
 
 /// Maps a scan error to a read error; `Ok(cause)` when the tolerant reader just stops there.

@@ -45,6 +45,15 @@ pub enum RecoverError {
     /// The input cannot be read or is not MCAP.
     #[error(transparent)]
     Input(#[from] ReadError),
+    /// The input is empty or shorter than the MCAP magic: nothing to recover (no output is
+    /// written).
+    #[error("{}: nothing to recover: {bytes} bytes, not even the MCAP magic", path.display())]
+    Empty {
+        /// The input.
+        path: PathBuf,
+        /// Its size [bytes].
+        bytes: u64,
+    },
     /// The output already exists (recovery never overwrites).
     #[error("{}: already exists; recovery does not overwrite", path.display())]
     OutputExists {
@@ -84,6 +93,9 @@ pub fn recover(
         return Err(RecoverError::OutputExists { path: output.to_path_buf() });
     }
     let (mut scan, input_bytes) = open_scan(input, false)?;
+    if input_bytes < mcap::MAGIC.len() as u64 {
+        return Err(RecoverError::Empty { path: input.to_path_buf(), bytes: input_bytes });
+    }
     let tmp = temp_path(output);
     let out_io = |source| RecoverError::OutputIo { path: output.to_path_buf(), source };
     let out_mcap = |source| RecoverError::OutputMcap { path: output.to_path_buf(), source };

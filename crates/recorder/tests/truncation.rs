@@ -90,6 +90,13 @@ fn cut_files_recover_every_complete_chunk() {
         }
 
         let out = dir.path().join(format!("recovered-{i}.mcap"));
+        if cut < mcap::MAGIC.len() as u64 {
+            // Not even the magic (issue 15: an empty input made an empty "recovered" file).
+            let e = recover(&cut_path, &out).expect_err("nothing to recover");
+            assert!(matches!(e, recorder::RecoverError::Empty { bytes, .. } if bytes == cut));
+            assert!(!out.exists(), "no output for an input with nothing to recover");
+            continue;
+        }
         let report = recover(&cut_path, &out).expect("recover");
         assert_eq!(report.messages_kept, got, "cut at {cut}");
         assert_eq!(report.input_bytes, cut);
