@@ -6,8 +6,9 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use daemon::config::DaemonConfig;
+use daemon::config::{DaemonConfig, MAX_RUN_DURATION_S};
 use daemon::supervisor::{self, RunOptions};
+use sim_touch::ranges::show;
 
 /// Arguments of `run`.
 #[derive(Debug, clap::Args)]
@@ -26,12 +27,23 @@ pub fn main(args: Args) -> ExitCode {
         Err(e) => return crate::fail(crate::EXIT_BAD_INPUT, e),
     };
     if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
+        if !(d.is_finite() && d > 0.0 && d <= MAX_RUN_DURATION_S) {
             return crate::fail(
                 crate::EXIT_BAD_INPUT,
-                format!("--duration must be a positive number of seconds, got {d}"),
+                format!(
+                    "--duration must be within (0, {}] s, got {}",
+                    show(MAX_RUN_DURATION_S),
+                    show(d)
+                ),
             );
         }
+    }
+    if let Err(e) = config.check_recording_dir() {
+        let line = format!("{}: `{}` {}", args.config.display(), e.key, e.reason);
+        if config.recording.start {
+            return crate::fail(crate::EXIT_BAD_INPUT, line);
+        }
+        eprintln!("bilated: warning: {line}; recording on request will fail");
     }
     // Before anything is created: recordings 0660, directories 0770 (docs/security.md).
     daemon::access::restrict_umask();

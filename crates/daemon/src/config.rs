@@ -499,6 +499,45 @@ impl DaemonConfig {
         Ok(config)
     }
 
+    /// Checks on the file system (not part of [`validate`](Self::validate), which is pure)
+    /// that `recording.dir` can take recordings: it is a writable directory, or it can be
+    /// created (its nearest existing ancestor is a writable directory).
+    pub fn check_recording_dir(&self) -> Result<(), InvalidValue> {
+        let dir = &self.recording.dir;
+        let key = "recording.dir";
+        let mut at = dir.as_path();
+        loop {
+            let here = if at.as_os_str().is_empty() { Path::new(".") } else { at };
+            match std::fs::metadata(here) {
+                Ok(m) if m.is_dir() => {
+                    return if writable(here) {
+                        Ok(())
+                    } else {
+                        Err(invalid(
+                            key,
+                            format!("{}: {} is not writable", dir.display(), here.display()),
+                        ))
+                    };
+                }
+                Ok(_) => {
+                    let what = format!("{}: {} is not a directory", dir.display(), here.display());
+                    return Err(invalid(key, what));
+                }
+                // Missing, or below a file (ENOTDIR): look at the parent.
+                Err(e)
+                    if e.kind() == std::io::ErrorKind::NotFound
+                        || e.raw_os_error() == Some(libc::ENOTDIR) =>
+                {
+                    match here.parent() {
+                        Some(parent) => at = parent,
+                        None => return Err(invalid(key, format!("{}: {e}", dir.display()))),
+                    }
+                }
+                Err(e) => return Err(invalid(key, format!("{}: {e}", dir.display()))),
+            }
+        }
+    }
+
     /// Policy period in loop periods (≥ 1; validated to be an integer).
     pub fn policy_every_n(&self) -> u64 {
         (self.ipc.policy_period_s / self.control.period_s).round().max(1.0) as u64
@@ -630,6 +669,14 @@ impl DaemonConfig {
         }
         Ok(())
     }
+}
+
+/// Whether this process may create files in the directory `dir` (access(2): W_OK | X_OK).
+fn writable(dir: &Path) -> bool {
+    use std::os::unix::ffi::OsStrExt;
+    let Ok(c) = std::ffi::CString::new(dir.as_os_str().as_bytes()) else { return false };
+    // SAFETY: `c` is a valid NUL-terminated string that outlives the call.
+    unsafe { libc::access(c.as_ptr(), libc::W_OK | libc::X_OK) == 0 }
 }
 
 /// One line naming the key of a TOML/serde error: `unknown field `perod_s` in [loop]`, or
