@@ -467,7 +467,7 @@ impl DaemonConfig {
     /// Reads (a regular file of at most [`MAX_CONFIG_BYTES`]; a FIFO, socket, device or
     /// directory is refused without blocking), parses and validates a config file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        use sim_touch::files::{OpenRegularError, open_regular};
+        use regular_file::{OpenRegularError, open_regular};
         use std::io::Read;
         let read = |source| ConfigError::Read { path: path.to_path_buf(), source };
         let file = open_regular(path).map_err(|e| match e {

@@ -88,7 +88,9 @@ fn a_100_khz_command_flood_is_dropped_and_counted_and_the_loop_keeps_time() {
         n("wakeup_p99_ns") / 1000,
         n("overruns"),
     );
-    assert!(rate_khz > 50.0, "the flood reached {rate_khz:.0} kHz only");
+    // A flood is many commands per loop period; counted, not timed (the rate it reaches
+    // depends on the machine's load: 41 kHz was seen beside two builds, ~100 kHz quiet).
+    assert!(sent >= 10 * ITERATIONS, "only {sent} frames for {ITERATIONS} loop periods");
 
     // The schedule held and nothing was lost from the recording.
     assert_eq!(summary["iterations"].as_u64(), Some(ITERATIONS));

@@ -1,6 +1,20 @@
 //! The error of loading a model folder: one enum, every variant naming the file.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+/// The bytes of a model file, or the error naming it (absent, not a regular file, unreadable).
+pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, LoadError> {
+    use regular_file::{OpenRegularError, read_regular};
+    read_regular(path).map_err(|e| match e {
+        OpenRegularError::Io(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            LoadError::Missing { path: path.to_path_buf() }
+        }
+        OpenRegularError::Io(source) => LoadError::Io { path: path.to_path_buf(), source },
+        OpenRegularError::NotRegular(what) => {
+            LoadError::NotRegular { path: path.to_path_buf(), what }
+        }
+    })
+}
 
 /// Why a model folder was refused by [`crate::NativePolicy::load`] / [`crate::ModelHeader::read`].
 ///
@@ -18,6 +32,15 @@ pub enum LoadError {
     Missing {
         /// The absent file.
         path: PathBuf,
+    },
+    /// The path exists but is not a regular file (a FIFO, a directory, a device): refused
+    /// without opening it, so a FIFO cannot block the loader.
+    #[error("{}: is {what}, not a regular file", path.display())]
+    NotRegular {
+        /// The path.
+        path: PathBuf,
+        /// What it is ("a FIFO", "a directory", …).
+        what: &'static str,
     },
     /// The file exists but cannot be read.
     #[error("{}: cannot read ({source})", path.display())]

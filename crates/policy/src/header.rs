@@ -184,11 +184,7 @@ impl ModelHeader {
             return Err(LoadError::NoFolder { path: dir.to_path_buf() });
         }
         let path = dir.join(HEADER_FILE);
-        if !path.is_file() {
-            return Err(LoadError::Missing { path });
-        }
-        let text =
-            std::fs::read(&path).map_err(|source| LoadError::Io { path: path.clone(), source })?;
+        let text = crate::error::read_file(&path)?;
         Self::parse(&path, &text)
     }
 

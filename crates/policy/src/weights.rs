@@ -37,11 +37,7 @@ pub(crate) fn read_weights(
     header: &ModelHeader,
 ) -> Result<HashMap<String, Vec<f32>>, LoadError> {
     let path = dir.join(crate::header::WEIGHTS_FILE);
-    if !path.is_file() {
-        return Err(LoadError::Missing { path });
-    }
-    let data =
-        std::fs::read(&path).map_err(|source| LoadError::Io { path: path.clone(), source })?;
+    let data = crate::error::read_file(&path)?;
     sniff(&path, &data)?;
     let file = SafeTensors::deserialize(&data).map_err(|e| LoadError::NotSafetensors {
         path: path.clone(),

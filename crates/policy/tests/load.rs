@@ -76,6 +76,24 @@ fn missing_weights_are_refused() {
 }
 
 #[test]
+fn a_fifo_or_a_directory_in_place_of_a_model_file_is_refused_without_blocking() {
+    for name in ["model.json", "model.safetensors"] {
+        let dir = model_dir(Method::Sm4ch, "absolute");
+        let path = dir.path().join(name);
+        std::fs::remove_file(&path).unwrap();
+        let made = std::process::Command::new("mkfifo").arg(&path).status().unwrap();
+        assert!(made.success());
+        let (err, text) = refused(dir.path()); // a FIFO without a writer: open(2) would block
+        assert!(matches!(err, LoadError::NotRegular { what: "a FIFO", .. }), "{text}");
+        assert!(text.contains(name), "{text}");
+        std::fs::remove_file(&path).unwrap();
+        std::fs::create_dir(&path).unwrap();
+        let (err, _) = refused(dir.path());
+        assert!(matches!(err, LoadError::NotRegular { what: "a directory", .. }));
+    }
+}
+
+#[test]
 fn pickles_zips_and_garbage_are_not_safetensors() {
     let dir = model_dir(Method::Sm4ch, "absolute");
     let weights = dir.path().join("model.safetensors");

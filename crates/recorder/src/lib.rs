@@ -15,7 +15,6 @@ pub mod channel;
 pub mod config;
 pub mod decode;
 pub mod encode;
-mod files;
 mod json;
 pub mod output;
 pub mod read;

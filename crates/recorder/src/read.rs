@@ -13,12 +13,12 @@ use thiserror::Error;
 use crate::channel::Topic;
 use crate::config::{CONFIG_ATTACHMENT, RUN_METADATA_NAME, RunMetadata, SCENARIO_ATTACHMENT};
 use crate::decode::{self, DecodeError, Decoded, JointsHalf, TorquesHalf};
-use crate::files::OpenRegularError;
 use crate::scan::{AttachmentData, Item, ScanError, Scanner};
 use crate::types::{
     CommandFrameRecord, CommandSample, Device, DeviceSample, EventRecord, LoopStatsRecord,
     StateFrameRecord, WorldSample,
 };
+use regular_file::OpenRegularError;
 
 /// Why a recording could not be read.
 #[derive(Debug, Error)]
@@ -305,7 +305,7 @@ pub(crate) fn open_scan(
 /// Opens a recording if it is a regular file (a FIFO, socket, device or directory is refused
 /// without blocking).
 fn open_input(path: &Path) -> Result<File, ReadError> {
-    crate::files::open_regular(path).map_err(|e| match e {
+    regular_file::open_regular(path).map_err(|e| match e {
         OpenRegularError::Io(source) => ReadError::Io { path: path.to_path_buf(), source },
         OpenRegularError::NotRegular(what) => {
             ReadError::NotRegular { path: path.to_path_buf(), what }

@@ -4,7 +4,6 @@
 //! lock-step trial runner.
 
 pub mod contact;
-pub mod files;
 pub mod food;
 pub mod geometry;
 pub mod judge;

@@ -8,10 +8,10 @@ use dynamics::PlantOptions;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::files::{OpenRegularError, open_regular};
 use crate::food::FoodParams;
 use crate::ranges::check_serialized;
 pub use crate::scenario_ranges::SCENARIO_RANGES;
+use regular_file::{OpenRegularError, open_regular};
 
 /// One trial's world and humans.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -1,8 +1,9 @@
 //! Opening input files without blocking: only regular files are opened. A FIFO without a
 //! writer blocks `open(2)` forever, a socket or device may never end; they are refused from
 //! their metadata before opening, and the open itself is non-blocking in case the path was
-//! swapped in between (checked again on the opened file). A copy of
-//! `sim_touch::files` (this crate depends on neither `sim_touch` nor `libc`).
+//! swapped in between (checked again on the opened file). Every loader of the workspace opens
+//! its inputs through this: scenarios (`sim_touch`), daemon configs, recordings (`recorder`)
+//! and model folders (`policy`).
 
 use std::fs::{File, FileType, OpenOptions};
 use std::io;
@@ -19,7 +20,7 @@ const O_NONBLOCK: i32 = 0;
 
 /// Why [`open_regular`] did not open a file.
 #[derive(Debug)]
-pub(crate) enum OpenRegularError {
+pub enum OpenRegularError {
     /// It does not exist, may not be read, …
     Io(io::Error),
     /// It exists but is not a regular file: "a directory", "a FIFO", "a socket", ….
@@ -27,7 +28,7 @@ pub(crate) enum OpenRegularError {
 }
 
 /// What kind of non-regular file `t` is (`None`: a regular file).
-pub(crate) fn non_regular_kind(t: FileType) -> Option<&'static str> {
+pub fn non_regular_kind(t: FileType) -> Option<&'static str> {
     if t.is_file() {
         None
     } else if t.is_dir() {
@@ -46,7 +47,7 @@ pub(crate) fn non_regular_kind(t: FileType) -> Option<&'static str> {
 }
 
 /// Opens `path` (symbolic links followed) for reading if it is a regular file.
-pub(crate) fn open_regular(path: &Path) -> Result<File, OpenRegularError> {
+pub fn open_regular(path: &Path) -> Result<File, OpenRegularError> {
     let meta = std::fs::metadata(path).map_err(OpenRegularError::Io)?;
     if let Some(what) = non_regular_kind(meta.file_type()) {
         return Err(OpenRegularError::NotRegular(what));
@@ -61,6 +62,15 @@ pub(crate) fn open_regular(path: &Path) -> Result<File, OpenRegularError> {
         Some(what) => Err(OpenRegularError::NotRegular(what)),
         None => Ok(file),
     }
+}
+
+/// The whole content of `path` if it is a regular file ([`open_regular`], then read).
+pub fn read_regular(path: &Path) -> Result<Vec<u8>, OpenRegularError> {
+    use std::io::Read;
+    let mut file = open_regular(path)?;
+    let mut data = Vec::new();
+    file.read_to_end(&mut data).map_err(OpenRegularError::Io)?;
+    Ok(data)
 }
 
 #[cfg(test)]
@@ -78,12 +88,12 @@ mod tests {
         assert_eq!(kind("/"), "a directory");
         assert_eq!(kind("/nonexistent/x"), "io error");
         assert_eq!(kind(concat!(env!("CARGO_MANIFEST_DIR"), "/Cargo.toml")), "opened");
-        let dir = std::env::temp_dir().join(format!("recorder-fifo-{}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!("regular-file-fifo-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let fifo = dir.join("in.mcap");
         let made = std::process::Command::new("mkfifo").arg(&fifo).status().unwrap();
         assert!(made.success());
-        assert_eq!(kind(fifo.to_str().unwrap()), "a FIFO");
+        assert_eq!(kind(fifo.to_str().unwrap()), "a FIFO", "refused without blocking");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
