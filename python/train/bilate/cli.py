@@ -284,6 +284,45 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     ex.set_defaults(func=_cmd_experiment)
 
 
+def _cmd_show(args: argparse.Namespace) -> int:
+    from bilate.show import show
+
+    out, world = show(args.trial, out=args.out, frames=args.frames, force=args.force)
+    summary = {
+        "out": str(out),
+        "samples": world.n_samples,
+        "phases": [f"{p.actor}:{p.name}" if p.actor else p.name for p in world.phases],
+        "verdict": world.verdict,
+    }
+    json.dump(summary, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+    return EXIT_OK
+
+
+def _add_show(sub: argparse._SubParsersAction) -> None:
+    sh = sub.add_parser(
+        "show",
+        help="draw what happened in one recorded trial (PNG, or an animated GIF)",
+        description="Side and top views of plates A and B and the spoon, fork and food paths "
+        "(colour shade = time) with the phase events marked, the phases of operator and "
+        "partner, the contact forces over time and the verdict, from the trial's /world and "
+        "/events channels (plates from its scenario.toml). --out F.gif animates the two "
+        "views. Prints the file written, the phases and the verdict as JSON.",
+    )
+    sh.add_argument("trial", type=Path, metavar="TRIAL.mcap", help="one recorded trial")
+    sh.add_argument(
+        "--out", type=Path, metavar="F.png|F.gif", help="default: TRIAL.png beside the input"
+    )
+    sh.add_argument(
+        "--frames",
+        type=int,
+        metavar="N",
+        help="GIF frames over the trial (default 70: one per 100 ms of a 7 s trial)",
+    )
+    sh.add_argument("--force", action="store_true", help="replace an existing --out")
+    sh.set_defaults(func=_cmd_show)
+
+
 def _add_train(sub: argparse._SubParsersAction) -> None:
     train = sub.add_parser(
         "train",
@@ -373,6 +412,7 @@ def _is_input_error(exc: Exception) -> bool:
         ("bilate.serve", "ServeError"),
         ("bilate.protocol", "ProtocolError"),
         ("bilate.experiment", "ExperimentError"),
+        ("bilate.show", "ShowError"),
     ):
         loaded = sys.modules.get(module)
         if loaded is not None and isinstance(exc, getattr(loaded, name)):
@@ -427,6 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_policy(sub)
     _add_train(sub)
     _add_experiment(sub)
+    _add_show(sub)
     return parser
 
 
