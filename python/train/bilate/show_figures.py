@@ -43,6 +43,10 @@ GIF_DPI = 72
 """GIF resolution: 792 x 331 pixels per frame."""
 GIF_FRAME_S = 0.1
 """Display time of one GIF frame [s]."""
+FAILURE_BODY = {"collided": "spoon", "wrong_direction": "spoon", "stalled": "spoon"}
+"""Failure reason → the body its red cross marks (others: the food)."""
+FAILURE_TRACE = {"collided": "spoon-plate", "dropped": "food-table"}
+"""Failure reason → the force trace drawn on top of the others."""
 ACTOR_MARKER = {"operator": ("spoon", "s"), "partner": ("fork", "^")}
 """Actor → (the body its phase markers sit on, marker shape)."""
 
@@ -186,11 +190,11 @@ def _paths(ax: Any, world: TrialWorld, side: bool) -> None:
             fontweight="bold",
             color=BODIES[body][1],
         )
-    failure = world.failure_t_s
-    if failure is not None and "food" in world.bodies:
+    failure, body = world.failure_t_s, FAILURE_BODY.get(world.verdict.split(" ")[0], "food")
+    if failure is not None and body in world.bodies:
         i = min(np.searchsorted(world.t_s, failure), world.n_samples - 1)
-        x, y = _view_xy(world, world.bodies["food"][i], side)
-        ax.plot(x, y, "x", color="tab:red", ms=14, mew=3, label="failure")
+        x, y = _view_xy(world, world.bodies[body][i], side)
+        ax.plot(x, y, "x", color="tab:red", ms=14, mew=3, label=f"failure ({body})")
     _frame(ax, world, side)
 
 
@@ -241,9 +245,11 @@ def _timeline(ax: Any, world: TrialWorld) -> None:
 
 
 def _forces(ax: Any, world: TrialWorld) -> None:
+    failed = FAILURE_TRACE.get(world.verdict.split(" ")[0]) if world.failure_t_s else None
     for key, colour in FORCES:
         if key in world.contacts:
-            ax.plot(world.t_s, world.contacts[key], color=colour, lw=1.0, label=key)
+            on_top = {"lw": 1.6, "zorder": 3} if key == failed else {"lw": 1.0}
+            ax.plot(world.t_s, world.contacts[key], color=colour, label=key, **on_top)
     for phase in world.phases:
         ax.axvline(phase.t_s, color="0.7", lw=0.6, ls="--")
     ax.set_xlabel("time [s]")
@@ -274,7 +280,7 @@ def png(world: TrialWorld, path: Path) -> Path:
     failure = world.failure_t_s
     if failure is not None:
         for ax in (timeline, forces):
-            ax.axvline(failure, color="tab:red", lw=2)
+            ax.axvline(failure, color="tab:red", lw=2, alpha=0.5, zorder=0)
         forces.annotate(
             world.verdict,
             (failure, 1.0),
