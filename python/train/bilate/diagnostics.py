@@ -124,10 +124,23 @@ def replay_cross(
     }
 
 
+def copy_prediction(method: str, slave: np.ndarray, horizon_s: float = 0.02) -> np.ndarray:
+    """The predictor that has learned nothing: "copy the slave", extrapolated by its own
+    velocity over the horizon — (θs + horizon·θ̇s, θ̇s, ∓τs) as `residual_base` signs τ
+    (SM: -τs, the master's reaction under 4ch; SS: τs) — on slave states [..., 9]."""
+    from bilate.dataset import input_from_state, residual_base
+
+    x = input_from_state(method, slave)
+    pred = residual_base(method, x).astype(np.float64)
+    pred[..., 0:3] += horizon_s * x[..., 3:6]
+    return pred
+
+
 def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     """Diagnostic 3: RMS error of the teacher-forced prediction against the recorded master
     20 ms later, per channel group (θ rad, θ̇ rad/s, τ N m), over up to `limit` demonstrations
-    (the model's validation trials first)."""
+    (the model's validation trials first); beside it, under "copy", the same figures of
+    `copy_prediction` on the same steps (a model worth having beats it)."""
     import json
 
     from bilate.dataset import DatasetConfig, split_trials
@@ -142,7 +155,7 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     val = split_trials(names, DatasetConfig(**config))
     files = sorted(Path(demos).glob("*.mcap"), key=lambda p: (p.name not in val, p.name))
     target_is_slave = policy.method == "ss-4ch"
-    errs = []
+    errs, copy_errs = [], []
     for path in files[:limit]:
         trial = read_trial(path)
         target = trial.slave if target_is_slave else trial.master
@@ -151,12 +164,18 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
         pred = np.array([policy.act(trial.slave[STEPS_PER_PERIOD * k]) for k in range(n)])
         truth = target[STEPS_PER_PERIOD : STEPS_PER_PERIOD * (n + 1) : STEPS_PER_PERIOD]
         errs.append((pred[:, :dims] - truth[:, :dims]) ** 2)
-    sq = np.concatenate(errs)
-    rms = np.sqrt(sq.mean(axis=0))
-    out = {"trials": len(errs), "theta_rad": rms[0:3].tolist(), "dtheta_rad_s": rms[3:6].tolist()}
-    if dims == 9:
-        out["tau_n_m"] = rms[6:9].tolist()
-    return out
+        inputs = trial.slave[0 : STEPS_PER_PERIOD * n : STEPS_PER_PERIOD]
+        copy = copy_prediction(policy.method, inputs)
+        copy_errs.append((copy[:, :dims] - truth[:, :dims]) ** 2)
+
+    def groups(sq: list[np.ndarray]) -> dict:
+        rms = np.sqrt(np.concatenate(sq).mean(axis=0))
+        out = {"theta_rad": rms[0:3].tolist(), "dtheta_rad_s": rms[3:6].tolist()}
+        if dims == 9:
+            out["tau_n_m"] = rms[6:9].tolist()
+        return out
+
+    return {"trials": len(errs), **groups(errs), "copy": groups(copy_errs)}
 
 
 def _row(group: str, condition: str, verdicts: list[dict]) -> dict:

@@ -361,6 +361,8 @@ def _findings_text(results: dict) -> list[str]:
                 if th < 0.01
                 else f"- {name} teacher-forced: RMS θ error up to {th:.4f} rad per step."
             )
+            if "copy" in ol:
+                out.append("  " + _vs_copy(ol))
     return out
 
 
@@ -503,3 +505,20 @@ def write_report(out: Path, protocol, record: dict, specs, summaries: dict) -> d
     tmp.write_text(render(results, fig))
     tmp.replace(out / "report.md")
     return results
+
+
+def _vs_copy(ol: dict) -> str:
+    """The model's teacher-forced RMS error per joint beside the copy predictor's."""
+
+    def fmt(key: str, unit: str) -> str:
+        m = "/".join(f"{v:.4f}" for v in ol[key])
+        c = "/".join(f"{v:.4f}" for v in ol["copy"][key])
+        return f"{key.split('_')[0]} {m} vs {c} {unit}"
+
+    keys = [("theta_rad", "rad"), ("dtheta_rad_s", "rad/s"), ("tau_n_m", "N m")]
+    parts = [fmt(k, u) for k, u in keys if k in ol and k in ol["copy"]]
+    return (
+        "Per joint, model vs the copy predictor (θs + 0.02 s·θ̇s, θ̇s, ∓τs): "
+        + "; ".join(parts)
+        + "."
+    )
