@@ -25,9 +25,7 @@ def test_the_copy_predictor_extrapolates_the_slave_and_signs_its_torque_per_meth
 
 
 @pytest.mark.parametrize("target", ["absolute", "residual"])
-def test_open_loop_error_reports_the_copy_predictor_on_the_same_steps(
-    tmp_path: Path, target: str
-):
+def test_open_loop_error_reports_the_copy_predictor_on_the_same_steps(tmp_path: Path, target: str):
     from test_export import make_model
 
     demos = tmp_path / "demos"
