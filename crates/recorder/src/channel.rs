@@ -1,14 +1,20 @@
-//! The channel table of `docs/recording-spec.md`: every topic, its schema name and its JSON
-//! schema. Every file registers all of them up front, so a reader sees the same channel set in
-//! every file (an empty channel simply has no messages).
+//! The channel table of `docs/recording-spec.md`: every topic, its schema name and its schema
+//! (a protobuf `FileDescriptorSet`, or the JSON schema of the legacy JSON encoding). Every file
+//! registers all of them up front, so a reader sees the same channel set in every file (an
+//! empty channel simply has no messages).
 
+use crate::config::Encoding;
 use crate::schema;
 use crate::types::Device;
 
-/// Message encoding of every channel.
-pub const MESSAGE_ENCODING: &str = "json";
-/// Schema encoding of every channel.
-pub const SCHEMA_ENCODING: &str = "jsonschema";
+/// Message encoding of every channel (the default encoding).
+pub const MESSAGE_ENCODING: &str = "protobuf";
+/// Schema encoding of every channel (data: an encoded `google.protobuf.FileDescriptorSet`).
+pub const SCHEMA_ENCODING: &str = "protobuf";
+/// Message encoding of the legacy JSON files.
+pub const JSON_MESSAGE_ENCODING: &str = "json";
+/// Schema encoding of the legacy JSON files.
+pub const JSON_SCHEMA_ENCODING: &str = "jsonschema";
 
 /// One recorded channel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -85,6 +91,18 @@ impl Topic {
             Topic::World => "bilate.WorldState",
             Topic::Events => "bilate.Event",
             Topic::LoopStats => "bilate.LoopStats",
+        }
+    }
+
+    /// (message encoding, schema encoding, schema data) of this topic in `encoding`.
+    pub fn schema(self, encoding: Encoding) -> (&'static str, &'static str, &'static [u8]) {
+        match encoding {
+            Encoding::Protobuf => {
+                (MESSAGE_ENCODING, SCHEMA_ENCODING, crate::descriptor::schema_data(self))
+            }
+            Encoding::Json => {
+                (JSON_MESSAGE_ENCODING, JSON_SCHEMA_ENCODING, self.schema_json().as_bytes())
+            }
         }
     }
 

@@ -17,11 +17,26 @@ pub const TOML_MEDIA_TYPE: &str = "application/toml";
 pub const RUN_METADATA_KEYS: [&str; 6] =
     ["seed", "method", "mode", "scenario_name", "code_version", "period_s"];
 
+/// How message bodies are encoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Encoding {
+    /// Protobuf messages, schemas as embedded `FileDescriptorSet`s (`foxglove.JointStates` for
+    /// joints). The default.
+    #[default]
+    Protobuf,
+    /// The JSON messages and JSON schemas of files written before protobuf (kept so tests and
+    /// tools can still write that format; readers read both).
+    Json,
+}
+
 /// How the recorder writes files. Deserializable from a `[recorder]` TOML table; every field
 /// has a default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RecorderConfig {
+    /// Message encoding: `protobuf` (default) or `json` (the legacy format).
+    pub encoding: Encoding,
     /// Target uncompressed chunk size [bytes]; a chunk is compressed and written once it grows
     /// past this. Default 1 MiB. A crash loses at most the chunk in progress.
     pub chunk_size_bytes: u64,
@@ -45,6 +60,7 @@ pub struct RecorderConfig {
 impl Default for RecorderConfig {
     fn default() -> Self {
         Self {
+            encoding: Encoding::Protobuf,
             chunk_size_bytes: 1024 * 1024,
             compress: true,
             zstd_level: 0,

@@ -1,5 +1,7 @@
-//! JSON message bodies → typed values (the inverse of `encode`). `null` numbers (non-finite
-//! values at write time) come back as NaN.
+//! Message bodies → typed values: [`decode`] picks the decoder by the channel's message
+//! encoding, `protobuf` ([`crate::proto_decode`]) or `json` ([`decode_json`], the inverse of
+//! `encode`, for files written before the recorder switched to protobuf). JSON `null` numbers
+//! (non-finite values at write time) come back as NaN.
 
 use std::borrow::Cow;
 
@@ -18,6 +20,22 @@ pub enum DecodeError {
     /// The body is not the JSON the schema describes.
     #[error("invalid JSON for the schema: {0}")]
     Json(#[from] serde_json::Error),
+    /// The body is not the protobuf message the schema describes.
+    #[error("invalid protobuf for the schema: {0}")]
+    Protobuf(#[from] prost::DecodeError),
+    /// A fixed-length array field had another length.
+    #[error("field `{field}` has {got} values, expected {expected}")]
+    BadLength {
+        /// The field.
+        field: &'static str,
+        /// Its length in the spec.
+        expected: usize,
+        /// Its length in the message.
+        got: usize,
+    },
+    /// The channel's message encoding is neither `protobuf` nor `json`.
+    #[error("unknown message encoding `{0}`")]
+    UnknownEncoding(String),
     /// `/events` carried a kind this version does not know.
     #[error("unknown event kind `{0}`")]
     UnknownEventKind(String),
@@ -82,8 +100,48 @@ pub enum Decoded {
     LoopStats(LoopStatsRecord),
 }
 
-/// Decodes one message body of `topic`.
-pub fn decode(topic: Topic, body: &[u8]) -> Result<Decoded, DecodeError> {
+/// Decodes one message body of `topic` written in `message_encoding` (`protobuf` or `json`).
+pub fn decode(message_encoding: &str, topic: Topic, body: &[u8]) -> Result<Decoded, DecodeError> {
+    match message_encoding {
+        crate::channel::MESSAGE_ENCODING => crate::proto_decode::decode_protobuf(topic, body),
+        crate::channel::JSON_MESSAGE_ENCODING => decode_json(topic, body),
+        other => Err(DecodeError::UnknownEncoding(other.to_owned())),
+    }
+}
+
+/// What a record decodes to, message by message (joints before torques): the reference a
+/// round-trip test compares with.
+pub fn split(record: &crate::types::Record) -> Vec<Decoded> {
+    use crate::types::Record;
+    match record {
+        Record::Device(s) => vec![
+            Decoded::Joints(JointsHalf {
+                device: s.device,
+                t_ns: s.t_ns,
+                theta: s.theta,
+                dtheta: s.dtheta,
+                effort: s.tau_res,
+            }),
+            Decoded::Torques(TorquesHalf {
+                device: s.device,
+                t_ns: s.t_ns,
+                tau_ref: s.tau_ref,
+                tau_dis: s.tau_dis,
+                tau_res: s.tau_res,
+                tau_motor: s.tau_motor,
+            }),
+        ],
+        Record::Command(c) => vec![Decoded::Command(*c)],
+        Record::StateFrame(f) => vec![Decoded::StateFrame(*f)],
+        Record::CommandFrame(f) => vec![Decoded::CommandFrame(*f)],
+        Record::World(w) => vec![Decoded::World(w.clone())],
+        Record::Event(e) => vec![Decoded::Event(e.clone())],
+        Record::LoopStats(l) => vec![Decoded::LoopStats(*l)],
+    }
+}
+
+/// Decodes one JSON message body of `topic` (the encoding of files written before protobuf).
+pub fn decode_json(topic: Topic, body: &[u8]) -> Result<Decoded, DecodeError> {
     Ok(match topic {
         Topic::MasterJoints => Decoded::Joints(joints(Device::Master, body)?),
         Topic::SlaveJoints => Decoded::Joints(joints(Device::Slave, body)?),
@@ -329,7 +387,7 @@ mod tests {
         for r in trial {
             let bodies = message_bodies(&r);
             let decoded: Vec<Decoded> =
-                bodies.iter().map(|(t, b)| decode(*t, b.as_bytes()).unwrap()).collect();
+                bodies.iter().map(|(t, b)| decode_json(*t, b.as_bytes()).unwrap()).collect();
             match (&r, decoded.as_slice()) {
                 (Record::Device(s), [Decoded::Joints(j), Decoded::Torques(t)]) => {
                     let back = DeviceSample {
@@ -361,7 +419,7 @@ mod tests {
     #[test]
     fn null_is_nan_and_unknown_kind_is_an_error() {
         let body = br#"{"t_ns":1,"tau_ref":[null,1.0,2.0],"tau_dis":[0,0,0],"tau_res":[0,0,0],"tau_motor":[0,0,0]}"#;
-        match decode(Topic::SlaveTorques, body).unwrap() {
+        match decode_json(Topic::SlaveTorques, body).unwrap() {
             Decoded::Torques(t) => {
                 assert!(t.tau_ref[0].is_nan());
                 assert_eq!(t.tau_ref[1], 1.0);
@@ -370,9 +428,9 @@ mod tests {
         }
         let ev = br#"{"t_ns":1,"kind":"teleport","detail":""}"#;
         assert!(matches!(
-            decode(Topic::Events, ev),
+            decode_json(Topic::Events, ev),
             Err(DecodeError::UnknownEventKind(k)) if k == "teleport"
         ));
-        assert!(matches!(decode(Topic::Events, b"{not json"), Err(DecodeError::Json(_))));
+        assert!(matches!(decode_json(Topic::Events, b"{not json"), Err(DecodeError::Json(_))));
     }
 }

@@ -1,7 +1,10 @@
-//! Record → JSON message bodies, exactly as `docs/recording-spec.md` lays them out.
+//! Record → message bodies: [`BodyEncoder`] over the protobuf encoder (`proto_encode`) and the
+//! legacy JSON encoder here, exactly as `docs/recording-spec.md` lays them out.
 
 use crate::channel::Topic;
+use crate::config::Encoding;
 use crate::json::JsonBuf;
+use crate::proto_encode::ProtoEncoder;
 use crate::types::{
     CommandFrameRecord, CommandSample, DeviceSample, EventRecord, LoopStatsRecord, Percentiles,
     Record, StateFrameRecord, WorldSample,
@@ -9,6 +12,37 @@ use crate::types::{
 
 /// Joint names, in joint order.
 pub const JOINT_NAMES: [&str; 3] = ["joint1", "joint2", "joint3"];
+
+/// The writer's encoder for one [`Encoding`], its buffers reused from message to message.
+#[derive(Debug)]
+pub(crate) enum BodyEncoder {
+    /// Protobuf (default).
+    Protobuf(Box<ProtoEncoder>),
+    /// Legacy JSON.
+    Json(JsonBuf),
+}
+
+impl BodyEncoder {
+    /// An encoder for `encoding` with pre-sized buffers.
+    pub(crate) fn new(encoding: Encoding) -> Self {
+        match encoding {
+            Encoding::Protobuf => BodyEncoder::Protobuf(Box::default()),
+            Encoding::Json => BodyEncoder::Json(JsonBuf::with_capacity(4096)),
+        }
+    }
+
+    /// Encodes every message of `record` and hands each body to `emit` with its topic.
+    pub(crate) fn for_each_message<E>(
+        &mut self,
+        record: &Record,
+        emit: impl FnMut(Topic, &[u8]) -> Result<(), E>,
+    ) -> Result<(), E> {
+        match self {
+            BodyEncoder::Protobuf(p) => p.for_each_message(record, emit),
+            BodyEncoder::Json(buf) => for_each_message(record, buf, emit),
+        }
+    }
+}
 
 /// Encodes every message of `record` into `buf` (cleared before each) and hands each body to
 /// `emit` with its topic, in write order (joints before torques for a device sample).
@@ -53,7 +87,7 @@ pub(crate) fn for_each_message<E>(
     }
 }
 
-/// The topics and JSON bodies a record is written as (allocating convenience for tools and
+/// The topics and JSON bodies a record is written as in the legacy JSON encoding (allocating convenience for tools and
 /// tests; the writer uses a reused buffer instead).
 pub fn message_bodies(record: &Record) -> Vec<(Topic, String)> {
     let mut out = Vec::with_capacity(2);

@@ -1,7 +1,8 @@
 //! MCAP recording for bilate: every 1 ms sample of both devices, the applied commands, the IPC
-//! frames, the simulated world, events and loop statistics, as JSON messages with JSON schemas
-//! (`foxglove.JointStates` for joints) in zstd-chunked MCAP files that Python's `mcap` library
-//! and Foxglove read. The channel contract is `docs/recording-spec.md`.
+//! frames, the simulated world, events and loop statistics, as protobuf messages with their
+//! `FileDescriptorSet` schemas embedded (`foxglove.JointStates` for joints) in zstd-chunked MCAP
+//! files that Python's `mcap` + `mcap-protobuf-support` and Foxglove read. Files of the older
+//! JSON encoding are read too. The channel contract is `docs/recording-spec.md`.
 //!
 //! - Types: [`Record`] over [`DeviceSample`], [`CommandSample`], [`StateFrameRecord`],
 //!   [`CommandFrameRecord`], [`WorldSample`], [`EventRecord`], [`LoopStatsRecord`].
@@ -14,9 +15,13 @@
 pub mod channel;
 pub mod config;
 pub mod decode;
+pub mod descriptor;
 pub mod encode;
 mod json;
 pub mod output;
+pub mod proto;
+pub mod proto_decode;
+pub mod proto_encode;
 pub mod read;
 pub mod recover;
 pub mod scan;
@@ -27,7 +32,7 @@ pub mod thread;
 pub mod types;
 
 pub use channel::Topic;
-pub use config::{ConfigError, RecorderConfig, RunMetadata};
+pub use config::{ConfigError, Encoding, RecorderConfig, RunMetadata};
 /// The `mcap` crate's error, carried inside this crate's error enums.
 pub use mcap::McapError;
 pub use output::{Opener, file_opener, rotated_path};

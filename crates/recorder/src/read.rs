@@ -117,7 +117,7 @@ pub struct ReadReport {
 pub struct ChannelLog {
     /// Schema name (`foxglove.JointStates`, `bilate.Event`, …).
     pub schema_name: String,
-    /// Message encoding (`json`).
+    /// Message encoding (`protobuf`, or `json` in files written before it).
     pub message_encoding: String,
     /// Log time of every message, in file order [ns].
     pub log_times_ns: Vec<u64>,
@@ -414,7 +414,7 @@ impl Builder {
         if self.skip_decode {
             return Ok(());
         }
-        let decoded = decode::decode(topic, &m.data).map_err(|source| ReadError::Decode {
+        let decoded = decode::decode(&m.channel.message_encoding, topic, &m.data).map_err(|source| ReadError::Decode {
             path: path.to_path_buf(),
             topic: m.channel.topic.clone(),
             sequence: m.sequence,

@@ -13,13 +13,12 @@ use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
 use serde::Serialize;
 use thiserror::Error;
 
-use crate::channel::{MESSAGE_ENCODING, SCHEMA_ENCODING, Topic};
+use crate::channel::Topic;
 use crate::config::{
-    CONFIG_ATTACHMENT, ConfigError, RUN_METADATA_NAME, RecorderConfig, RunMetadata,
+    CONFIG_ATTACHMENT, ConfigError, Encoding, RUN_METADATA_NAME, RecorderConfig, RunMetadata,
     SCENARIO_ATTACHMENT, TOML_MEDIA_TYPE,
 };
-use crate::encode;
-use crate::json::JsonBuf;
+use crate::encode::BodyEncoder;
 use crate::output::{CountingWriter, Opener, file_opener, rotated_path};
 use crate::types::Record;
 
@@ -210,7 +209,7 @@ pub struct McapSink {
     messages_per_topic: [u64; Topic::COUNT],
     sequences: [u32; Topic::COUNT],
     records: u64,
-    buf: JsonBuf,
+    encoder: BodyEncoder,
     failure: Option<(PathBuf, String)>,
 }
 
@@ -236,6 +235,7 @@ impl McapSink {
         config.validate()?;
         metadata.validate()?;
         let metadata_map = metadata.to_metadata_map();
+        let encoder = BodyEncoder::new(config.encoding);
         let mut sink = Self {
             base_path: path.as_ref().to_path_buf(),
             config,
@@ -248,7 +248,7 @@ impl McapSink {
             messages_per_topic: [0; Topic::COUNT],
             sequences: [0; Topic::COUNT],
             records: 0,
-            buf: JsonBuf::with_capacity(4096),
+            encoder,
             failure: None,
         };
         sink.current = Some(sink.open_next()?);
@@ -281,9 +281,9 @@ impl McapSink {
         if self.needs_rotation(t_ns) {
             self.rotate()?;
         }
-        let Self { current, buf, sequences, messages_per_topic, .. } = self;
+        let Self { current, encoder, sequences, messages_per_topic, .. } = self;
         let file = current.as_mut().expect("an open file unless failed");
-        let result = encode::for_each_message(record, buf, |topic, body| {
+        let result = encoder.for_each_message(record, |topic, body| {
             let i = topic.index();
             let header = MessageHeader {
                 channel_id: file.channel_ids[i],
@@ -436,7 +436,8 @@ impl McapSink {
         let header = |source| OpenError::Header { path: path.clone(), source };
         let mut writer =
             write_options(&self.config).create(NoSeek::new(counting)).map_err(header)?;
-        write_preamble(&mut writer, &self.metadata, &self.metadata_map).map_err(header).map(
+        let encoding = self.config.encoding;
+        write_preamble(&mut writer, &self.metadata, &self.metadata_map, encoding).map_err(header).map(
             |channel_ids| OpenFile {
                 path: path.clone(),
                 writer,
@@ -465,6 +466,7 @@ fn write_preamble(
     writer: &mut McapWriter,
     metadata: &RunMetadata,
     map: &BTreeMap<String, String>,
+    encoding: Encoding,
 ) -> Result<[u16; Topic::COUNT], McapError> {
     writer
         .write_metadata(&Metadata { name: RUN_METADATA_NAME.to_owned(), metadata: map.clone() })?;
@@ -482,13 +484,10 @@ fn write_preamble(
     let mut ids = [0u16; Topic::COUNT];
     let no_metadata = BTreeMap::new();
     for topic in Topic::ALL {
-        let schema_id = writer.add_schema(
-            topic.schema_name(),
-            SCHEMA_ENCODING,
-            topic.schema_json().as_bytes(),
-        )?;
+        let (message_encoding, schema_encoding, schema_data) = topic.schema(encoding);
+        let schema_id = writer.add_schema(topic.schema_name(), schema_encoding, schema_data)?;
         ids[topic.index()] =
-            writer.add_channel(schema_id, topic.name(), MESSAGE_ENCODING, &no_metadata)?;
+            writer.add_channel(schema_id, topic.name(), message_encoding, &no_metadata)?;
     }
     Ok(ids)
 }

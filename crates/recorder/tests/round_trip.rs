@@ -5,7 +5,7 @@ mod common;
 use common::{assert_same_content, metadata, per_channel, write_all};
 use recorder::synthetic::{Trial, TrialSpec};
 use recorder::{
-    DeviceSample, EventKind, Record, RecorderConfig, Topic,
+    DeviceSample, Encoding, EventKind, Record, RecorderConfig, Topic,
     config::{CONFIG_ATTACHMENT, SCENARIO_ATTACHMENT, TOML_MEDIA_TYPE},
     read_file,
 };
@@ -29,16 +29,27 @@ fn trial() -> Vec<Record> {
     records
 }
 
-/// 7000 samples per device come back, values bit-identical and in order, every channel's
-/// log times strictly increase, sequence numbers count 0.., and the metadata record and both
-/// attachments come back verbatim. The sink's summary agrees with what is read.
+/// 7000 samples per device come back (protobuf, the default), values bit-identical and in
+/// order, every channel's log times strictly increase, sequence numbers count 0.., and the
+/// metadata record and both attachments come back verbatim. The sink's summary agrees with
+/// what is read.
 #[test]
 fn seven_second_trial_round_trips_bit_for_bit() {
+    round_trip(Encoding::Protobuf, "protobuf");
+}
+
+/// The same in the legacy JSON encoding (still written on request, always read).
+#[test]
+fn seven_second_json_trial_round_trips_bit_for_bit() {
+    round_trip(Encoding::Json, "json");
+}
+
+fn round_trip(encoding: Encoding, message_encoding: &str) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("trial.mcap");
     let records = trial();
     let want = per_channel(&records);
-    let summary = write_all(&path, RecorderConfig::default(), &records);
+    let summary = write_all(&path, RecorderConfig { encoding, ..Default::default() }, &records);
 
     let rec = read_file(&path).expect("strict read");
     assert_eq!(rec.master.len(), 7000);
@@ -68,7 +79,7 @@ fn seven_second_trial_round_trips_bit_for_bit() {
             topic.name()
         );
         assert_eq!(log.schema_name, topic.schema_name());
-        assert_eq!(log.message_encoding, "json");
+        assert_eq!(log.message_encoding, message_encoding);
         assert_eq!(summary.messages_on(topic), log.log_times_ns.len() as u64, "{}", topic.name());
     }
     assert_eq!(rec.channels["/master/joints"].schema_name, "foxglove.JointStates");
@@ -110,23 +121,34 @@ fn files_are_deterministic() {
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
 }
 
-/// NaN/Inf are written as JSON null (the file stays valid JSON) and read back as NaN;
-/// an uncompressed file reads back the same as a compressed one.
+/// Protobuf keeps NaN (its payload too) and ±Inf bit for bit; the legacy JSON encoding writes
+/// them as null (the file stays valid JSON) and reads back NaN. An uncompressed file reads back
+/// the same as a compressed one.
 #[test]
-fn non_finite_values_read_back_as_nan() {
+fn non_finite_values_read_back() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("nan.mcap");
+    let odd_nan = f64::from_bits(0x7ff8_0000_dead_beef);
     let s = DeviceSample {
         t_ns: 5,
         device: recorder::Device::Slave,
-        theta: [f64::NAN, 1.0, 2.0],
-        dtheta: [f64::INFINITY, 0.0, 0.0],
+        theta: [odd_nan, 1.0, 2.0],
+        dtheta: [f64::INFINITY, -0.0, 0.0],
         tau_res: [0.0; 3],
         tau_ref: [f64::NEG_INFINITY, 0.0, 0.0],
         tau_dis: [0.0; 3],
         tau_motor: [0.0; 3],
     };
+    let path = dir.path().join("nan.mcap");
     let config = RecorderConfig { compress: false, ..Default::default() };
+    write_all(&path, config, &[Record::Device(s)]);
+    let back = read_file(&path).unwrap().slave[0];
+    assert_eq!(back.theta[0].to_bits(), odd_nan.to_bits());
+    assert_eq!(back.dtheta[0], f64::INFINITY);
+    assert_eq!(back.dtheta[1].to_bits(), (-0.0f64).to_bits());
+    assert_eq!(back.tau_ref[0], f64::NEG_INFINITY);
+
+    let path = dir.path().join("nan-json.mcap");
+    let config = RecorderConfig { compress: false, encoding: Encoding::Json, ..Default::default() };
     write_all(&path, config, &[Record::Device(s)]);
     let rec = read_file(&path).unwrap();
     let back = rec.slave[0];
@@ -153,4 +175,56 @@ fn events_round_trip() {
     write_all(&path, RecorderConfig::default(), &events);
     let rec = read_file(&path).unwrap();
     assert_eq!(per_channel(&events).events, rec.events);
+}
+
+/// The synthetic 40 ms trial the committed sample files hold (every channel).
+fn sample_records() -> Vec<Record> {
+    let spec = TrialSpec { duration_ms: 40, stats_every_ms: 20, ..Default::default() };
+    let mut records = Trial::records(spec);
+    records.push(Record::Event(recorder::EventRecord {
+        t_ns: 39_000_000,
+        kind: EventKind::Verdict,
+        detail: "success".into(),
+    }));
+    records
+}
+
+fn data_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/recording")
+}
+
+/// A file written in the JSON encoding before the switch to protobuf (committed, written by the
+/// recorder as of cb9253c) still reads strictly, bit for bit, and `recover` copies it.
+#[test]
+fn legacy_json_file_reads_bit_for_bit() {
+    let path = data_dir().join("legacy-json-40ms.mcap");
+    let rec = read_file(&path).expect("legacy file reads strictly");
+    assert_eq!(rec.channels["/slave/joints"].message_encoding, "json");
+    assert_eq!(rec.master.len(), 40);
+    assert_same_content(&rec, &per_channel(&sample_records()));
+    assert_eq!(rec.run, Some(metadata()));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("copy.mcap");
+    let report = recorder::recover(&path, &out).unwrap();
+    assert_eq!(report.messages_kept, rec.total_messages());
+    assert_same_content(&read_file(&out).unwrap(), &per_channel(&sample_records()));
+}
+
+/// The committed protobuf sample (read by the Python tests with the official
+/// `mcap-protobuf-support` decoder) is exactly what the recorder writes today, byte for byte;
+/// `BILATE_REGENERATE=1` rewrites it.
+#[test]
+fn committed_protobuf_sample_is_what_the_recorder_writes() {
+    let dir = tempfile::tempdir().unwrap();
+    let fresh = dir.path().join("fresh.mcap");
+    write_all(&fresh, RecorderConfig::default(), &sample_records());
+    let committed = data_dir().join("protobuf-40ms.mcap");
+    if std::env::var_os("BILATE_REGENERATE").is_some() {
+        std::fs::copy(&fresh, &committed).unwrap();
+    }
+    let want = std::fs::read(&fresh).unwrap();
+    assert!(std::fs::read(&committed).unwrap() == want, "regenerate with BILATE_REGENERATE=1");
+    let rec = read_file(&committed).unwrap();
+    assert_eq!(rec.channels["/slave/joints"].message_encoding, "protobuf");
+    assert_same_content(&rec, &per_channel(&sample_records()));
 }
