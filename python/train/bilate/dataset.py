@@ -1,11 +1,12 @@
 """Demonstration dataset: MCAP trials → resampled, normalised sequences (DESIGN §5).
 
 Source. One MCAP file per demonstration trial, written per docs/recording-spec.md. The loader
-reads `/slave/joints` and `/master/joints` (`foxglove.JointStates`, JSON) with the `mcap`
-library and builds, per 1 kHz sample, the 9-vector θ1..3 [rad], θ̇1..3 [rad/s], τres1..3 [N m]
-of each device (the order of `bilate.frames`). The two channels must carry the same sample
-times at a steady `source_period_s`. A file cut off by a crash (no valid footer and summary) is
-refused as corrupt: recover it into a valid file first (docs/recording-spec.md, DESIGN §7).
+reads `/slave/joints` and `/master/joints` (`foxglove.JointStates`, protobuf — or JSON in files
+recorded before protobuf; see `bilate.recording`) with the `mcap` library and builds, per 1 kHz
+sample, the 9-vector θ1..3 [rad], θ̇1..3 [rad/s], τres1..3 [N m] of each device (the order of
+`bilate.frames`). The two channels must carry the same sample times at a steady
+`source_period_s`. A file cut off by a crash (no valid footer and summary) is refused as
+corrupt: recover it into a valid file first (docs/recording-spec.md, DESIGN §7).
 
 Methods (input → target, the target `horizon_s` after the input):
 
@@ -41,7 +42,6 @@ there are two or more trials), or exactly the files named in `val_trials`.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Iterable
@@ -52,6 +52,8 @@ from typing import Any, TypeVar
 import numpy as np
 import torch
 from mcap.reader import make_reader
+
+from bilate.recording import ENCODINGS, MessageDecoder
 
 METHODS: tuple[str, ...] = ("sm-4ch", "ss-4ch", "sm-wo-force")
 """Learning methods of the paper (Table III)."""
@@ -372,13 +374,27 @@ class Trial:
         return int(self.t_ns.shape[0])
 
 
-def _joint_vector(path: Path, topic: str, log_time: int, data: bytes) -> list[float]:
-    try:
-        msg = json.loads(data)
+_JOINT_KEYS = ("position", "velocity", "effort")
+
+
+def _joint_values(msg: Any) -> list[float]:
+    """θ, θ̇, τres of a decoded JointStates (a protobuf message or the JSON dict); absent = NaN."""
+    if isinstance(msg, dict):
         joints = msg["joints"]
-        if [j["name"] for j in joints] != list(JOINT_NAMES):
-            raise ValueError(f"joint names {[j['name'] for j in joints]}, expected joint1..3")
-        vec = [float(j[key]) for key in ("position", "velocity", "effort") for j in joints]
+        names = [j["name"] for j in joints]
+        values = [float(j[key]) for key in _JOINT_KEYS for j in joints]
+    else:
+        joints = msg.joints
+        names = [j.name for j in joints]
+        values = [getattr(j, k) if j.HasField(k) else math.nan for k in _JOINT_KEYS for j in joints]
+    if names != list(JOINT_NAMES):
+        raise ValueError(f"joint names {names}, expected joint1..3")
+    return values
+
+
+def _joint_vector(path: Path, topic: str, log_time: int, msg: Any) -> list[float]:
+    try:
+        vec = _joint_values(msg)
     except (ValueError, KeyError, TypeError) as exc:
         raise BadRecordError(f"{path}: bad {topic} message at t_ns={log_time}: {exc}") from None
     if not all(math.isfinite(v) for v in vec):
@@ -401,6 +417,7 @@ def read_trial(path: str | os.PathLike[str], source_period_s: float = 0.001) -> 
     try:
         with stream:
             reader = make_reader(stream)
+            decoder = MessageDecoder()
             for schema, channel, message in reader.iter_messages(
                 topics=list(topics), log_time_order=False
             ):
@@ -408,13 +425,20 @@ def read_trial(path: str | os.PathLike[str], source_period_s: float = 0.001) -> 
                 if topic not in seen:
                     seen.add(topic)
                     schema_name = schema.name if schema is not None else None
-                    if schema_name != JOINT_SCHEMA or channel.message_encoding != "json":
+                    if schema_name != JOINT_SCHEMA or channel.message_encoding not in ENCODINGS:
                         raise BadRecordError(
                             f"{path}: channel {topic} has schema {schema_name!r} / encoding "
-                            f"{channel.message_encoding!r}, expected {JOINT_SCHEMA!r} / 'json'"
+                            f"{channel.message_encoding!r}, expected {JOINT_SCHEMA!r} / "
+                            f"{' or '.join(map(repr, ENCODINGS))}"
                         )
+                try:
+                    msg = decoder.decode(schema, channel, message)
+                except Exception as exc:  # protobuf and json raise their own types
+                    raise BadRecordError(
+                        f"{path}: bad {topic} message at t_ns={message.log_time}: {exc}"
+                    ) from None
                 times[topic].append(message.log_time)
-                values[topic].append(_joint_vector(path, topic, message.log_time, message.data))
+                values[topic].append(_joint_vector(path, topic, message.log_time, msg))
             for record in reader.iter_metadata():
                 if record.name == RUN_METADATA:
                     metadata = dict(record.metadata)

@@ -23,7 +23,6 @@ ever left. Bad input raises `ShowError` (one line naming the file).
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import re
@@ -198,11 +197,14 @@ def _read(path: Path) -> tuple[list[tuple[int, dict]], list[tuple[int, dict]], d
         with path.open("rb") as stream:
             from mcap.reader import make_reader
 
+            from bilate.recording import MessageDecoder
+
             reader = make_reader(stream)
+            decoder = MessageDecoder()
             topics = [WORLD_TOPIC, EVENTS_TOPIC]
-            for _, channel, message in reader.iter_messages(topics=topics):
+            for schema, channel, message in reader.iter_messages(topics=topics):
                 target = world if channel.topic == WORLD_TOPIC else events
-                target.append((message.log_time, json.loads(message.data)))
+                target.append((message.log_time, decoder.as_dict(schema, channel, message)))
             for record in reader.iter_metadata():
                 if record.name == RUN_METADATA:
                     metadata = dict(record.metadata)
