@@ -16,6 +16,7 @@ import torch
 from bilate.dataset import Normalizer
 from bilate.export import ModelHeader, export_model
 from bilate.models import LstmModel, ModelConfig
+from bilate.recording import MessageDecoder
 from conftest import bilated
 from mcap.reader import make_reader
 
@@ -129,8 +130,11 @@ def read_topics(tmp: Path, topics: list[str]) -> dict[str, list[dict]]:
     out: dict[str, list[dict]] = {t: [] for t in topics}
     for f in sorted((tmp / "rec").glob("*.mcap")):
         with f.open("rb") as fh:
-            for _, channel, message in make_reader(fh).iter_messages(topics=topics):
-                out[channel.topic].append(json.loads(message.data))
+            decoder = MessageDecoder()
+            for schema, channel, message in make_reader(fh).iter_messages(
+                topics=topics
+            ):
+                out[channel.topic].append(decoder.as_dict(schema, channel, message))
     return out
 
 

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+from bilate.recording import MessageDecoder
 from conftest import ROOT, bilated
 from fault_rig import start_host, trained_model
 from mcap.reader import make_reader
@@ -39,11 +40,12 @@ def _sources(tmp: Path) -> list[str]:
     out = []
     for f in files:
         with f.open("rb") as fh:
-            for _, channel, message in make_reader(fh).iter_messages(
+            decoder = MessageDecoder()
+            for schema, channel, message in make_reader(fh).iter_messages(
                 topics=["/slave/command"]
             ):
                 assert channel.topic == "/slave/command"
-                out.append(json.loads(message.data)["source"])
+                out.append(decoder.as_dict(schema, channel, message)["source"])
     return out
 
 

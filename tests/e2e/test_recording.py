@@ -11,6 +11,7 @@ import subprocess
 from pathlib import Path
 
 from bilate.dataset import load_trials
+from bilate.recording import MessageDecoder
 from conftest import bilated, record, run_sim
 from mcap.reader import make_reader
 
@@ -19,9 +20,10 @@ def _messages(path: Path, validate: bool = False) -> dict[str, list[tuple[int, d
     out: dict[str, list[tuple[int, dict]]] = {}
     with path.open("rb") as f:
         reader = make_reader(f, validate_crcs=validate)
+        decoder = MessageDecoder()
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             out.setdefault(channel.topic, []).append(
-                (message.log_time, json.loads(message.data))
+                (message.log_time, decoder.as_dict(schema, channel, message))
             )
             assert schema is not None
     return out

@@ -21,6 +21,7 @@ import signal
 import time
 from pathlib import Path
 
+from bilate.recording import MessageDecoder
 from fault_rig import (
     MS,
     daemon_config,
@@ -52,8 +53,11 @@ def _seqs(tmp: Path, topic: str) -> list[int]:
     out = []
     for f in sorted((tmp / "rec").glob("*.mcap")):
         with f.open("rb") as fh:
-            for _, _, message in make_reader(fh).iter_messages(topics=[topic]):
-                out.append(json.loads(message.data)["seq"])
+            decoder = MessageDecoder()
+            for schema, channel, message in make_reader(fh).iter_messages(
+                topics=[topic]
+            ):
+                out.append(decoder.as_dict(schema, channel, message)["seq"])
     return out
 
 
