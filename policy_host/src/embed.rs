@@ -8,8 +8,11 @@
 //! processing its `.pth` files (the editable install of `bilate`). The venv is `--venv`, else
 //! `$VIRTUAL_ENV`, else the venv of the interpreter the binary was built with.
 //!
-//! Python is initialised by `Python::initialize` (`Py_InitializeEx(0)`): it installs no
-//! signal handlers, so SIGTERM/SIGINT stay the host's (`crate::signals`).
+//! Python is initialised through the PyConfig API (PEP 587: `PyConfig_InitPythonConfig`,
+//! `site_import = 0` when a venv is given — what `python -S` does, in place of the legacy
+//! `Py_NoSiteFlag` that Python 3.12 deprecated — and `install_signal_handlers = 0`, so
+//! SIGTERM/SIGINT stay the host's, `crate::signals`), then `Py_InitializeFromConfig`; pyo3's
+//! `Python::initialize` afterwards sees a running interpreter and only records it.
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -67,6 +70,9 @@ pub enum EmbedError {
         /// `major.minor` of the embedded interpreter.
         version: String,
     },
+    /// `Py_InitializeFromConfig` failed.
+    #[error("cannot start the embedded Python: {0}")]
+    Init(String),
     /// Setting up `sys.path` raised.
     #[error("cannot set up the embedded Python: {0}")]
     Python(PyException),
@@ -96,15 +102,7 @@ fn start_once(venv: Option<&Path>) -> Result<(), EmbedError> {
     if let Some(v) = venv.filter(|v| !v.is_dir()) {
         return Err(EmbedError::NoVenv { path: v.to_owned() });
     }
-    if venv.is_some() {
-        // SAFETY: written once, before the interpreter starts, on this thread; Python reads
-        // it during `Py_InitializeEx` (the legacy flag `-S` sets; still honoured by 3.11+).
-        #[allow(deprecated)]
-        unsafe {
-            pyo3::ffi::Py_NoSiteFlag = 1;
-        }
-    }
-    Python::initialize();
+    initialize(venv.is_none())?;
     Python::attach(|py| {
         let version = py.version_info();
         let version = format!("{}.{}", version.major, version.minor);
@@ -131,4 +129,36 @@ fn start_once(venv: Option<&Path>) -> Result<(), EmbedError> {
         }
         Ok(())
     })
+}
+
+/// Starts CPython from a `PyConfig` (no signal handlers; `site` only when `site_import`), then
+/// releases the GIL as `Python::initialize` would, and lets pyo3 record the running interpreter.
+fn initialize(site_import: bool) -> Result<(), EmbedError> {
+    use pyo3::ffi;
+    // SAFETY: called once per process (`STARTED`), before any other Python API; the config is
+    // initialised by `PyConfig_InitPythonConfig` before any field is written and cleared after
+    // use; the status's message is a static C string owned by CPython.
+    unsafe {
+        if ffi::Py_IsInitialized() == 0 {
+            let mut config = std::mem::MaybeUninit::<ffi::PyConfig>::uninit();
+            ffi::PyConfig_InitPythonConfig(config.as_mut_ptr());
+            let mut config = config.assume_init();
+            config.site_import = i32::from(site_import);
+            config.install_signal_handlers = 0;
+            config.parse_argv = 0;
+            let status = ffi::Py_InitializeFromConfig(&config);
+            ffi::PyConfig_Clear(&mut config);
+            if ffi::PyStatus_Exception(status) != 0 {
+                let text = if status.err_msg.is_null() {
+                    format!("exit status {}", status.exitcode)
+                } else {
+                    std::ffi::CStr::from_ptr(status.err_msg).to_string_lossy().into_owned()
+                };
+                return Err(EmbedError::Init(text));
+            }
+            ffi::PyEval_SaveThread();
+        }
+    }
+    Python::initialize();
+    Ok(())
 }

@@ -42,7 +42,8 @@ pub struct RecorderConfig {
     pub chunk_size_bytes: u64,
     /// Compress chunks with zstd (default true). Off only for debugging.
     pub compress: bool,
-    /// zstd level; 0 = zstd's default (3). Default 0.
+    /// zstd level; 0 = zstd's default (3). Default 1, the fastest: a 7 s trial is 1.88 MB at
+    /// level 1 and 1.87 MB at level 3, and the writer thread spends half as long compressing.
     pub zstd_level: u32,
     /// Start a new file once the current one holds this many bytes [bytes]. Files can exceed
     /// it by one compressed chunk plus the summary. `None` (default): no size rotation.
@@ -63,7 +64,7 @@ impl Default for RecorderConfig {
             encoding: Encoding::Protobuf,
             chunk_size_bytes: 1024 * 1024,
             compress: true,
-            zstd_level: 0,
+            zstd_level: 1,
             rotate_max_bytes: None,
             rotate_max_duration_s: None,
             queue_capacity: 16 * 1024,

@@ -1,5 +1,6 @@
 //! The protobuf messages of every channel (prost derive; field numbers and types exactly as the
-//! descriptors of [`crate::descriptor`] declare them, which a test checks field by field).
+//! descriptors of [`crate::descriptor`] declare them; the Python test decoding every message
+//! with those descriptors checks that they agree).
 //!
 //! `foxglove.JointStates` / `foxglove.JointState` follow Foxglove's published schema
 //! (foxglove-sdk `schemas/proto/foxglove/JointStates.proto`, `JointState.proto`). The `bilate.*`

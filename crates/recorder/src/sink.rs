@@ -459,6 +459,9 @@ fn write_options(config: &RecorderConfig) -> WriteOptions {
         .chunk_size(Some(config.chunk_size_bytes))
         // Assemble each chunk in memory and write it whole (no seeking back to patch headers).
         .disable_seeking(true)
+        // No message index records: optional in MCAP (readers decompress the chunk instead),
+        // uncompressed 16 bytes per message, so at 6 messages per ms a third of the file.
+        .emit_message_indexes(false)
 }
 
 /// Metadata, attachments, schemas and channels; returns the channel id of every topic.

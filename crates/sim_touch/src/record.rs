@@ -21,15 +21,27 @@ fn arr(v: &Vector3<f64>) -> [f64; 3] {
     [v[0], v[1], v[2]]
 }
 
-/// World quantities are written rounded to `quantum` (positions to 0.1 µm, velocities to
-/// 1 µm/s, forces to 1 µN): far below anything physical, and it lets the compressor work —
-/// full 17-digit doubles of the world would double the file. Device channels stay exact.
-fn rounded(v: &Vector3<f64>, quantum: f64) -> [f64; 3] {
-    v.map(|x| (x / quantum).round() * quantum).into()
+/// Steps per unit of the world channel's binary quanta: positions to 2⁻²³ m (0.12 µm),
+/// velocities to 2⁻²⁰ m/s (0.95 µm/s), forces to 2⁻²⁰ N (0.95 µN).
+const POSITION_STEPS_PER_M: f64 = (1u64 << 23) as f64;
+const VELOCITY_STEPS_PER_M_S: f64 = (1u64 << 20) as f64;
+const FORCE_STEPS_PER_N: f64 = (1u64 << 20) as f64;
+
+/// World quantities (display only; device channels stay exact) are written rounded to a
+/// power-of-two quantum, far below anything physical: scaling by a power of two is exact, so
+/// the recorded double is exactly k·2⁻ⁿ and its low mantissa bytes are zero, which the
+/// compressor removes (decimal quanta such as 0.1 µm fill all 52 mantissa bits of a binary
+/// double: 2.2 → 1.9 MB per 7 s trial in protobuf).
+fn quantized(x: f64, steps_per_unit: f64) -> f64 {
+    (x * steps_per_unit).round() / steps_per_unit
+}
+
+fn rounded(v: &Vector3<f64>, steps_per_unit: f64) -> [f64; 3] {
+    v.map(|x| quantized(x, steps_per_unit)).into()
 }
 
 fn force(x: f64) -> f64 {
-    (x / 1e-6).round() * 1e-6
+    quantized(x, FORCE_STEPS_PER_N)
 }
 
 fn device(
@@ -89,15 +101,15 @@ pub fn world_sample(w: &World, c: &Contacts, t_ns: u64) -> WorldSample {
         bodies: vec![
             BodyPose {
                 name: "food".into(),
-                p: rounded(&w.food.p, 1e-7),
-                v: rounded(&w.food.v, 1e-6),
+                p: rounded(&w.food.p, POSITION_STEPS_PER_M),
+                v: rounded(&w.food.v, VELOCITY_STEPS_PER_M_S),
             },
             BodyPose {
                 name: "fork".into(),
-                p: rounded(&w.fork.p, 1e-7),
-                v: rounded(&w.fork.v, 1e-6),
+                p: rounded(&w.fork.p, POSITION_STEPS_PER_M),
+                v: rounded(&w.fork.v, VELOCITY_STEPS_PER_M_S),
             },
-            BodyPose { name: "spoon".into(), p: rounded(&spoon, 1e-7), v: [0.0; 3] },
+            BodyPose { name: "spoon".into(), p: rounded(&spoon, POSITION_STEPS_PER_M), v: [0.0; 3] },
         ],
         contacts: vec![
             contact("food", "spoon", c.food_spoon_n),
