@@ -19,8 +19,8 @@ fn chunk_layout(bytes: &[u8]) -> Vec<(u64, u64)> {
         .chunk_indexes
         .iter()
         .map(|ci| {
-            let n: usize =
-                summary.read_message_indexes(bytes, ci).unwrap().values().map(|v| v.len()).sum();
+            // The recorder writes no message indexes: count the chunk's messages.
+            let n = summary.stream_chunk(bytes, ci).unwrap().count();
             (ci.chunk_start_offset + ci.chunk_length, n as u64)
         })
         .collect();
