@@ -72,20 +72,13 @@ fn message(name: &str, fields: &[FieldSpec]) -> DescriptorProto {
             if let Kind::Optional = kind {
                 f.oneof_index = Some(oneofs.len() as i32);
                 f.proto3_optional = Some(true);
-                oneofs.push(OneofDescriptorProto {
-                    name: Some(format!("_{fname}")),
-                    options: None,
-                });
+                oneofs
+                    .push(OneofDescriptorProto { name: Some(format!("_{fname}")), options: None });
             }
             f
         })
         .collect();
-    DescriptorProto {
-        name: Some(name.to_owned()),
-        field,
-        oneof_decl: oneofs,
-        ..Default::default()
-    }
+    DescriptorProto { name: Some(name.to_owned()), field, oneof_decl: oneofs, ..Default::default() }
 }
 
 fn file(

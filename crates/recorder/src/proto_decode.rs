@@ -164,10 +164,8 @@ mod tests {
             }
         }
         for r in &records {
-            let decoded: Vec<Decoded> = message_bodies(r)
-                .iter()
-                .map(|(t, b)| decode_protobuf(*t, b).unwrap())
-                .collect();
+            let decoded: Vec<Decoded> =
+                message_bodies(r).iter().map(|(t, b)| decode_protobuf(*t, b).unwrap()).collect();
             let text = |d: &Decoded| format!("{d:?}");
             let want: Vec<String> = crate::decode::split(r).iter().map(text).collect();
             assert_eq!(decoded.iter().map(text).collect::<Vec<_>>(), want);

@@ -53,7 +53,11 @@ impl Default for ProtoEncoder {
             },
             state: proto::StateFrame { slave: vec(9), master: vec(9), ..Default::default() },
             command_frame: proto::CommandFrame { cmd: vec(9), ..Default::default() },
-            world: proto::WorldState { t_ns: 0, bodies: Vec::with_capacity(8), contacts: Vec::with_capacity(8) },
+            world: proto::WorldState {
+                t_ns: 0,
+                bodies: Vec::with_capacity(8),
+                contacts: Vec::with_capacity(8),
+            },
             event: proto::Event::default(),
             stats: proto::LoopStats {
                 wakeup_latency_us: Some(proto::Percentiles::default()),

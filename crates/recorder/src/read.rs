@@ -414,12 +414,15 @@ impl Builder {
         if self.skip_decode {
             return Ok(());
         }
-        let decoded = decode::decode(&m.channel.message_encoding, topic, &m.data).map_err(|source| ReadError::Decode {
-            path: path.to_path_buf(),
-            topic: m.channel.topic.clone(),
-            sequence: m.sequence,
-            source,
-        })?;
+        let decoded =
+            decode::decode(&m.channel.message_encoding, topic, &m.data).map_err(|source| {
+                ReadError::Decode {
+                    path: path.to_path_buf(),
+                    topic: m.channel.topic.clone(),
+                    sequence: m.sequence,
+                    source,
+                }
+            })?;
         match decoded {
             Decoded::Joints(j) => {
                 self.pending_joints[j.device as usize].push_back(j);

@@ -437,16 +437,16 @@ impl McapSink {
         let mut writer =
             write_options(&self.config).create(NoSeek::new(counting)).map_err(header)?;
         let encoding = self.config.encoding;
-        write_preamble(&mut writer, &self.metadata, &self.metadata_map, encoding).map_err(header).map(
-            |channel_ids| OpenFile {
+        write_preamble(&mut writer, &self.metadata, &self.metadata_map, encoding)
+            .map_err(header)
+            .map(|channel_ids| OpenFile {
                 path: path.clone(),
                 writer,
                 bytes,
                 channel_ids,
                 messages: 0,
                 first_log_time_ns: None,
-            },
-        )
+            })
     }
 }
 

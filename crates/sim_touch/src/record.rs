@@ -109,7 +109,11 @@ pub fn world_sample(w: &World, c: &Contacts, t_ns: u64) -> WorldSample {
                 p: rounded(&w.fork.p, POSITION_STEPS_PER_M),
                 v: rounded(&w.fork.v, VELOCITY_STEPS_PER_M_S),
             },
-            BodyPose { name: "spoon".into(), p: rounded(&spoon, POSITION_STEPS_PER_M), v: [0.0; 3] },
+            BodyPose {
+                name: "spoon".into(),
+                p: rounded(&spoon, POSITION_STEPS_PER_M),
+                v: [0.0; 3],
+            },
         ],
         contacts: vec![
             contact("food", "spoon", c.food_spoon_n),
