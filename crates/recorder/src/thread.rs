@@ -28,6 +28,9 @@ use crate::output::{Opener, file_opener};
 use crate::sink::{FinishError, McapSink, OpenError, Summary, WriteError};
 use crate::types::{EventKind, EventRecord, Record};
 
+/// How long [`RecordSink::push_blocking`] sleeps between tries while the ring is full.
+pub const FULL_QUEUE_SLEEP: Duration = Duration::from_micros(100);
+
 /// State of the writer thread, readable from the producer side.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u8)]
@@ -138,8 +141,11 @@ impl RecordSink {
         }
     }
 
-    /// Enqueues `record`, spinning then yielding while the ring is full: for lock-step
-    /// simulation, where no record may be lost and real time does not matter. Returns `false`
+    /// Enqueues `record`, spinning briefly, then sleeping [`FULL_QUEUE_SLEEP`] at a time while
+    /// the ring is full: for lock-step simulation, where no record may be lost and real time
+    /// does not matter. Sleeping rather than yielding leaves the core to the writer thread that
+    /// has to drain the ring (on a busy 2-core machine a yielding producer took as much CPU as
+    /// the writer and slowed it down). Returns `false`
     /// (and counts the record as dropped) only if the writer has failed or finished, so it never
     /// waits on a dead writer.
     pub fn push_blocking(&mut self, mut record: Record) -> bool {
@@ -157,7 +163,7 @@ impl RecordSink {
                         std::hint::spin_loop();
                         spins += 1;
                     } else {
-                        thread::yield_now();
+                        thread::sleep(FULL_QUEUE_SLEEP);
                     }
                 }
             }
