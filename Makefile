@@ -56,6 +56,7 @@ bench: setup system-deps $(BENCH_MODEL)
 	$(CARGO) bench -p bilateral --bench control_step
 	$(CARGO) bench -p sim_touch --bench trial
 	$(CARGO) bench -p recorder --bench record
+	bench/record_overhead.sh 7
 	bench/loop_jitter.sh 30 80
 	$(CARGO) bench -p daemon --bench roundtrip
 	PYO3_PYTHON=$(abspath $(PY)) $(CARGO) build --release -p policy_host
