@@ -146,36 +146,36 @@ mod tests {
     use crate::proto_encode::message_bodies;
     use crate::types::Record;
 
-/// What a record decodes to, message by message (joints before torques): the reference a
-/// round-trip test compares with.
-fn split(record: &crate::types::Record) -> Vec<Decoded> {
-    use crate::types::Record;
-    match record {
-        Record::Device(s) => vec![
-            Decoded::Joints(JointsHalf {
-                device: s.device,
-                t_ns: s.t_ns,
-                theta: s.theta,
-                dtheta: s.dtheta,
-                effort: s.tau_res,
-            }),
-            Decoded::Torques(TorquesHalf {
-                device: s.device,
-                t_ns: s.t_ns,
-                tau_ref: s.tau_ref,
-                tau_dis: s.tau_dis,
-                tau_res: s.tau_res,
-                tau_motor: s.tau_motor,
-            }),
-        ],
-        Record::Command(c) => vec![Decoded::Command(*c)],
-        Record::StateFrame(f) => vec![Decoded::StateFrame(*f)],
-        Record::CommandFrame(f) => vec![Decoded::CommandFrame(*f)],
-        Record::World(w) => vec![Decoded::World(w.clone())],
-        Record::Event(e) => vec![Decoded::Event(e.clone())],
-        Record::LoopStats(l) => vec![Decoded::LoopStats(*l)],
+    /// What a record decodes to, message by message (joints before torques): the reference a
+    /// round-trip test compares with.
+    fn split(record: &crate::types::Record) -> Vec<Decoded> {
+        use crate::types::Record;
+        match record {
+            Record::Device(s) => vec![
+                Decoded::Joints(JointsHalf {
+                    device: s.device,
+                    t_ns: s.t_ns,
+                    theta: s.theta,
+                    dtheta: s.dtheta,
+                    effort: s.tau_res,
+                }),
+                Decoded::Torques(TorquesHalf {
+                    device: s.device,
+                    t_ns: s.t_ns,
+                    tau_ref: s.tau_ref,
+                    tau_dis: s.tau_dis,
+                    tau_res: s.tau_res,
+                    tau_motor: s.tau_motor,
+                }),
+            ],
+            Record::Command(c) => vec![Decoded::Command(*c)],
+            Record::StateFrame(f) => vec![Decoded::StateFrame(*f)],
+            Record::CommandFrame(f) => vec![Decoded::CommandFrame(*f)],
+            Record::World(w) => vec![Decoded::World(w.clone())],
+            Record::Event(e) => vec![Decoded::Event(e.clone())],
+            Record::LoopStats(l) => vec![Decoded::LoopStats(*l)],
+        }
     }
-}
 
     /// Every record of the synthetic trial (with NaN, ±inf, -0.0 and subnormals planted)
     /// decodes back to the same bits.
