@@ -1,9 +1,11 @@
 """Fixtures: MCAP trials written in the recording-spec format (docs/recording-spec.md).
 
-The Rust recorder is not here yet, so `write_trial` writes files the way the spec says it
-will: jsonschema schemas, JSON messages, one message per 1 ms sample per channel, log_time =
-publish_time = t_ns, the `bilate.run` metadata record and the two TOML attachments. The joint
-values follow `formula`, so tests can check what the loader returns sample for sample.
+`write_trial` writes files in the spec's JSON encoding (the format recorded before protobuf,
+which the loader still reads; the protobuf path is tested on the recorder's own files in
+test_recording.py and on trials the simulation records): jsonschema schemas, JSON messages,
+one message per 1 ms sample per channel, log_time = publish_time = t_ns, the `bilate.run`
+metadata record and the two TOML attachments. The joint values follow `formula`, so tests can
+check what the loader returns sample for sample.
 """
 
 from __future__ import annotations
