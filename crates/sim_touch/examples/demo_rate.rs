@@ -40,7 +40,7 @@ fn main() {
     }
     println!(
         "total {total}/{}  ({:.1} ms per trial)",
-        4 * n,
-        start.elapsed().as_secs_f64() * 1000.0 / (4 * n) as f64
+        foods.len() as u64 * n,
+        start.elapsed().as_secs_f64() * 1000.0 / (foods.len() as u64 * n) as f64
     );
 }

@@ -6,9 +6,16 @@ use serde::{Deserialize, Serialize};
 
 use crate::{geometry::WorldGeometry, world::PeriodReport};
 
-/// Spoon–plate force that counts as a collision [N] (a hard knock; resting with food on
-/// the spoon is below 2 N).
+/// Spoon–plate force above which a contact can count as a collision [N] (resting with food
+/// on the spoon is below 2 N).
 pub const COLLISION_N: f64 = 4.0;
+/// A spoon pressed into a plate above `COLLISION_N` for this long collides [s]: a sustained
+/// push, not an impact transient.
+pub const COLLISION_PERSIST_S: f64 = 0.010;
+/// Impulse above `COLLISION_N` within one contiguous episode that collides [N s]: the
+/// momentum of the spoon tip's effective mass (~0.08 kg) striking at ~0.4 m/s, a knock a
+/// real spoon and plate would register. A 1 ms spike of 12 N carries 0.008 N s.
+pub const COLLISION_IMPULSE_N_S: f64 = 0.03;
 /// Spoon movement beyond plate A, away from plate B, that counts as going the wrong way [rad].
 pub const WRONG_WAY_RAD: f64 = 0.2;
 /// Food speed below which it is at rest [m/s].
@@ -64,6 +71,31 @@ pub struct Judge {
     first: Option<(Failure, f64)>,
     still_since_s: Option<f64>,
     lifted: bool,
+    hard: HardContact,
+}
+
+/// The collision rule on one contact's force history: an episode of force above
+/// `COLLISION_N` collides once it has lasted `COLLISION_PERSIST_S` or carried more than
+/// `COLLISION_IMPULSE_N_S` above the limit.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct HardContact {
+    /// How long the force has been above the limit in this episode [s].
+    pub duration_s: f64,
+    /// Impulse above the limit in this episode [N s].
+    pub impulse_n_s: f64,
+}
+
+impl HardContact {
+    /// Adds one period of force `force_n`; whether the episode is now a collision.
+    pub fn observe(&mut self, force_n: f64, period_s: f64) -> bool {
+        if force_n > COLLISION_N {
+            self.duration_s += period_s;
+            self.impulse_n_s += (force_n - COLLISION_N) * period_s;
+        } else {
+            *self = Self::default();
+        }
+        self.duration_s >= COLLISION_PERSIST_S - 1e-9 || self.impulse_n_s > COLLISION_IMPULSE_N_S
+    }
 }
 
 /// What the judge looks at each period.
@@ -88,7 +120,7 @@ pub struct JudgeInput<'a> {
 impl Judge {
     /// A judge for the world `geo`.
     pub fn new(geo: WorldGeometry) -> Self {
-        Self { geo, first: None, still_since_s: None, lifted: false }
+        Self { geo, first: None, still_since_s: None, lifted: false, hard: HardContact::default() }
     }
 
     /// The first failure so far, if any.
@@ -97,7 +129,7 @@ impl Judge {
     }
 
     /// Observes one period.
-    pub fn observe(&mut self, x: &JudgeInput<'_>) {
+    pub fn observe(&mut self, x: &JudgeInput<'_>, period_s: f64) {
         let c = &x.report.contacts;
         let mut found: Option<(Failure, f64)> = None;
         if c.food_table_n > 0.0 {
@@ -106,7 +138,7 @@ impl Judge {
         if let Some(t) = x.crushed_at_s {
             found = found.or(Some((Failure::Crushed, t)));
         }
-        if c.spoon_plate_n > COLLISION_N {
+        if self.hard.observe(c.spoon_plate_n, period_s) {
             found = found.or(Some((Failure::Collided, x.t_s)));
         }
         let on_spoon = c.food_spoon_n > 0.0;
@@ -157,5 +189,30 @@ impl Judge {
             }
         }
         Verdict { success: false, reason: Some(Failure::Timeout), time_s: x.t_s }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn collides(forces_n: &[f64]) -> bool {
+        let mut h = HardContact::default();
+        forces_n.iter().fold(false, |hit, &f| hit | h.observe(f, 1e-3))
+    }
+
+    #[test]
+    fn an_impact_transient_is_not_a_collision() {
+        // 1 ms of 12 N (0.008 N s above the limit), and 5 ms of 6 N, each between rests.
+        assert!(!collides(&[1.0, 12.0, 1.0]));
+        assert!(!collides(&[1.0, 6.0, 6.0, 6.0, 6.0, 6.0, 1.0, 6.0, 6.0, 6.0, 6.0, 6.0]));
+    }
+
+    #[test]
+    fn a_sustained_press_or_a_hard_knock_is_a_collision() {
+        assert!(collides(&[4.5; 10]), "10 ms above 4 N");
+        assert!(!collides(&[4.5; 9]), "9 ms above 4 N");
+        // 3 ms of 16 N: 0.036 N s above the limit.
+        assert!(collides(&[16.0, 16.0, 16.0]));
     }
 }

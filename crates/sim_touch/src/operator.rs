@@ -32,6 +32,19 @@ const CONTACT_N: f64 = 0.12;
 const YIELD_LEAK_1_S: f64 = 1.5;
 /// Gain of the visual position correction [1/s].
 const VISUAL_GAIN_1_S: f64 = 4.0;
+/// Felt lateral effort (joint 1, towards plate B) that means "the partner leads" [N m].
+const LEAD_FELT_N_M: f64 = 0.006;
+/// How long the lead must be felt before the operator lifts [s].
+const LEAD_FELT_S: f64 = 0.03;
+/// With the spoon cradled and nothing felt, how long the operator waits before it lifts
+/// anyway [s].
+const PATIENCE_S: f64 = 0.8;
+/// How far the operator raises the spoon off plate A once it sees the food on it [m].
+const CRADLE_M: f64 = 0.006;
+/// Duration of that raise [s].
+const CRADLE_S: f64 = 0.2;
+/// Rise of the load the hand holds up that means "the partner presses" [N].
+const PRESS_FELT_N: f64 = 0.2;
 
 /// Phase of the operator's plan.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -93,6 +106,16 @@ pub struct Operator {
     felt_down: Vec<f64>,
     reaction_s: f64,
     timer_s: f64,
+    /// How long the partner's press or lead has been felt (Scoop) [s].
+    lead_s: f64,
+    /// When the spoon was raised into the cradle (Scoop) [s].
+    cradle_t0_s: Option<f64>,
+    /// The load held up just before the cradle was raised [N].
+    load_ref_n: f64,
+    /// Whether the master transmits the slave's forces (4ch). Without them (position-
+    /// symmetric control) the operator knows it cannot feel the partner lead and lifts by
+    /// sight, as a person on such a device learns to.
+    feels_force: bool,
     last_target: Vector3<f64>,
 }
 
@@ -124,6 +147,10 @@ impl Operator {
             felt_lateral: vec![0.0; n],
             felt_down: vec![0.0; n],
             timer_s: 0.0,
+            lead_s: 0.0,
+            cradle_t0_s: None,
+            load_ref_n: 0.0,
+            feels_force: true,
             last_target: theta_m0,
         }
     }
@@ -133,11 +160,18 @@ impl Operator {
         self.phase
     }
 
+    /// Tells the operator whether the device feeds the slave's forces back (4ch: `true`,
+    /// the default) or not (position-symmetric control).
+    pub fn set_feels_force(&mut self, feels_force: bool) {
+        self.feels_force = feels_force;
+    }
+
     fn enter(&mut self, phase: OperatorPhase, t_s: f64) {
         self.phase = phase;
         self.phase_t0_s = t_s;
         self.phase_p0 = self.plan;
         self.timer_s = 0.0;
+        self.lead_s = 0.0;
     }
 
     fn arc_point(&self, angle: f64, radius: f64, y: f64) -> Vector3<f64> {
@@ -213,17 +247,49 @@ impl Operator {
                 }
             }
             OperatorPhase::Scoop => {
+                // Holds the spoon on the plate while the food is pushed on; when it sees the
+                // food on the spoon and the fork on it, it raises the spoon a little off the
+                // plate (a cradle: the food and the fork's press now rest on the arm, not on
+                // the plate) and lifts when it feels the partner press or lead, or after
+                // waiting `PATIENCE_S` with nothing felt. Without force feedback it lifts at
+                // once by sight.
                 correct_height = false;
                 let on_spoon = horizontal(&(seen.food - seen.spoon)) < 0.5 * lip;
                 let pressed = seen.fork.y > seen.food.y;
                 self.timer_s = if on_spoon && pressed { self.timer_s + period_s } else { 0.0 };
-                if self.timer_s > 0.1 + self.reaction_s {
+                let seen_on = self.cradle_t0_s.is_none() && self.timer_s > 0.1 + self.reaction_s;
+                if seen_on && !self.feels_force {
+                    self.yield_rad = 0.0;
                     self.enter(OperatorPhase::Lift, t_s);
+                } else if seen_on {
+                    self.cradle_t0_s = Some(t_s);
+                    self.load_ref_n = -felt_down;
+                }
+                if let (OperatorPhase::Scoop, Some(t0)) = (self.phase, self.cradle_t0_s) {
+                    let s = (t_s - t0) / CRADLE_S;
+                    self.plan.y = self.phase_p0.y + 0.002 + CRADLE_M * min_jerk(s);
+                    // The load it holds up, against what it held just before the raise (the
+                    // spoon on the plate): the food's weight and the fork's press.
+                    let pressed_felt = s >= 1.0 && -felt_down - self.load_ref_n > PRESS_FELT_N;
+                    let led = felt_lateral > LEAD_FELT_N_M;
+                    self.lead_s = if pressed_felt || led { self.lead_s + period_s } else { 0.0 };
+                    if self.lead_s > LEAD_FELT_S || t_s - t0 > PATIENCE_S {
+                        self.yield_rad = 0.0;
+                        self.enter(OperatorPhase::Lift, t_s);
+                    }
                 }
             }
             OperatorPhase::Lift => {
-                let goal = Vector3::new(self.phase_p0.x, rest_a + LIFT_M, self.phase_p0.z);
-                self.plan = self.phase_p0 + (goal - self.phase_p0) * min_jerk(dt / 0.45);
+                // Up, and along the arc as far as the felt lead says (the same yield as in
+                // transport).
+                self.yield_rad += (-self.spec.yield_rad_s_per_n_m * felt_lateral
+                    - YIELD_LEAK_1_S * self.yield_rad)
+                    * period_s;
+                let d = self.phase_p0 - Vector3::new(0.0, 0.0, -self.model.l1_m);
+                let radius = (d.x * d.x + d.z * d.z).sqrt();
+                let angle0 = self.geo.arc_angle(&self.phase_p0);
+                let y = self.phase_p0.y + (rest_a + LIFT_M - self.phase_p0.y) * min_jerk(dt / 0.45);
+                self.plan = self.arc_point(angle0 + self.yield_rad, radius, y);
                 if dt > 0.45 {
                     self.yield_rad = 0.0;
                     self.enter(OperatorPhase::Transport, t_s);

@@ -22,6 +22,10 @@ const PRESS_ADMITTANCE_M_S_N: f64 = 0.12;
 const PUSH_LIMIT_N: f64 = 2.5;
 /// Push speed while shoving the food onto the spoon [m/s].
 const PUSH_SPEED_M_S: f64 = 0.09;
+/// How long the partner holds the fork over the food, pressing, before it starts leading,
+/// whether or not the spoon has come up yet [s]. A person who holds food on someone's spoon
+/// with a fork says "go" by moving, not by waiting to be asked.
+const LEAD_AFTER_PRESS_S: f64 = 0.1;
 
 /// Phase of the partner's plan.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -76,6 +80,8 @@ pub struct Partner {
     felt: Vec<f64>,
     felt_norm: Vec<f64>,
     settled_s: f64,
+    /// How long the food has been felt pressed in this phase [s].
+    pressed_s: f64,
 }
 
 impl Partner {
@@ -110,6 +116,7 @@ impl Partner {
             felt: vec![0.0; (FEEL_DELAY_S / 1e-3) as usize + 1],
             felt_norm: vec![0.0; (FEEL_DELAY_S / 1e-3) as usize + 1],
             settled_s: 0.0,
+            pressed_s: 0.0,
         }
     }
 
@@ -236,7 +243,17 @@ impl Partner {
                     PartnerPhase::Press => {
                         let lifted = seen.spoon.y - rest_y(plate_a.center.y) > 0.015;
                         self.settled_s = if lifted { self.settled_s + period_s } else { 0.0 };
-                        if self.settled_s > 0.02 + 0.5 * self.hesitation_s && dt > 0.2 {
+                        // Time spent holding the food: the fork over it and the press felt
+                        // (summed: a press that flickers on a stiff food still counts).
+                        let over = horizontal_norm(&(fork - seen.food)) < r;
+                        let pressing = felt_up > 0.2 * self.spec.press_force_n;
+                        if over && pressing {
+                            self.pressed_s += period_s;
+                        }
+                        let seen_lift = self.settled_s > 0.02 + 0.5 * self.hesitation_s;
+                        let held = pressing
+                            && self.pressed_s > LEAD_AFTER_PRESS_S + 0.5 * self.hesitation_s;
+                        if (seen_lift || held) && dt > 0.2 {
                             let d = seen.food - Vector3::new(0.0, 0.0, -self.geo.nominal.l1_m);
                             self.transport_radius_m = (d.x * d.x + d.z * d.z).sqrt();
                             self.transport_from_rad = self.geo.arc_angle(&seen.food);
@@ -257,15 +274,20 @@ impl Partner {
                 }
             }
             PartnerPhase::Release => {
-                // Tines behind the food (robot side), then push it outwards off the spoon.
+                // Tines out of the food first (straight up: a fork pressed into soft food
+                // drags it along if it moves sideways), then behind the food (robot side),
+                // then push it outwards off the spoon.
                 let out = e_r(&seen.food);
                 let behind = seen.food - out * beside;
-                self.target = if dt < 0.15 {
-                    let over = Vector3::new(behind.x, seen.food.y + r + 0.01, behind.z);
-                    self.phase_p0 + (over - self.phase_p0) * min_jerk(dt / 0.15)
-                } else if dt < 0.3 {
-                    let over = Vector3::new(behind.x, seen.food.y + r + 0.01, behind.z);
-                    over + (behind - over) * min_jerk((dt - 0.15) / 0.15)
+                let clear = seen.food.y + r + 0.01;
+                let up = Vector3::new(self.phase_p0.x, clear, self.phase_p0.z);
+                let over = Vector3::new(behind.x, clear, behind.z);
+                self.target = if dt < 0.1 {
+                    self.phase_p0 + (up - self.phase_p0) * min_jerk(dt / 0.1)
+                } else if dt < 0.25 {
+                    up + (over - up) * min_jerk((dt - 0.1) / 0.15)
+                } else if dt < 0.4 {
+                    over + (behind - over) * min_jerk((dt - 0.25) / 0.15)
                 } else {
                     let mut t = self.target + out * 1.3 * PUSH_SPEED_M_S * period_s * gentle;
                     t.y = seen.food.y;

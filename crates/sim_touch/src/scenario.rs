@@ -171,7 +171,7 @@ impl Default for PartnerSpec {
             damping_n_s_m: 12.0,
             mass_kg: 0.12,
             delay_s: 0.15,
-            press_force_n: 0.15,
+            press_force_n: 0.3,
             transport_s: 1.6,
             speed_scale: 1.0,
             speed_jitter: 0.15,

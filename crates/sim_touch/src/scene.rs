@@ -100,6 +100,12 @@ impl Scene {
         })
     }
 
+    /// Tells the operator whether the master feeds the slave's forces back (see
+    /// `Operator::set_feels_force`).
+    pub fn set_operator_feels_force(&mut self, feels_force: bool) {
+        self.operator.set_feels_force(feels_force);
+    }
+
     /// The devices' start pose [rad].
     pub fn theta0(&self) -> Vector3<f64> {
         self.theta0

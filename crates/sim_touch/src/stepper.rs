@@ -158,7 +158,9 @@ impl Trial {
             DriveSpec::Hold => (Mode::Hold, None),
         };
         let teleop = matches!(drive, DriveSpec::Teleop(_) | DriveSpec::Shared { .. });
-        let scene = Scene::new(scenario, seed, teleop).map_err(|e| TrialError::Unreachable(e.0))?;
+        let mut scene =
+            Scene::new(scenario, seed, teleop).map_err(|e| TrialError::Unreachable(e.0))?;
+        scene.set_operator_feels_force(mode != Mode::TeleopPossym);
         let (theta_m, theta_s) = scene.world.measure();
         let mut ctl = BilateralController::new(*controller, mode, theta_m, theta_s)?;
         ctl.warm_start_gravity();
@@ -266,7 +268,7 @@ impl Trial {
         self.hash.add(&world.food.p);
         self.peak_food_n = self.peak_food_n.max(report.contacts.food_total_n);
         self.peak_spoon_n = self.peak_spoon_n.max(report.contacts.spoon_plate_n);
-        self.judge.observe(&judge_input(world, &report));
+        self.judge.observe(&judge_input(world, &report), PERIOD_S);
         if let Some(s) = sink {
             let now = self.scene.phases();
             if now.0 != self.phases.0 {

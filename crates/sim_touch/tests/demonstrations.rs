@@ -51,14 +51,15 @@ fn a_scenario_and_a_seed_give_the_same_trajectory() {
 }
 
 #[test]
-fn an_open_loop_replay_meets_a_raised_plate_early_and_hits_it() {
+fn an_open_loop_replay_meets_a_raised_plate_early_and_presses_harder() {
     let nominal = scenario("salad1", "");
     let raised = scenario("salad1", "[world]\nplate_raise_m = 0.02");
     let (_, frames) = demonstrate(&nominal, 3);
     let same = replay(&nominal, 3, frames.clone(), 1.0);
     let high = replay(&raised, 3, frames, 1.0);
     assert!(same.verdict.success, "replay on the nominal plate: {:?}", same.verdict);
-    assert!(!high.verdict.success);
+    // Whether it then counts as a collision depends on how long it presses (judge.rs): the
+    // physical fact is the harder contact.
     assert!(
         high.peak_spoon_plate_n > 2.0 * same.peak_spoon_plate_n,
         "raised plate peak {} N vs nominal {} N",

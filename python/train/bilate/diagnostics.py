@@ -140,8 +140,12 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     """Diagnostic 3: RMS error of the teacher-forced prediction against the recorded master
     20 ms later, per channel group (θ rad, θ̇ rad/s, τ N m), over up to `limit` demonstrations
     (the model's validation trials first); beside it, under "copy", the same figures of
-    `copy_prediction` on the same steps (a model worth having beats it)."""
+    `copy_prediction` on the same steps (a model worth having beats it); under "cues", the
+    size of the events before each operator phase switch in the same demonstrations
+    (`bilate.cues.phase_cues`), to read against these errors."""
     import json
+
+    from bilate.cues import phase_cues
 
     from bilate.dataset import DatasetConfig, split_trials
     from bilate.export import read_header
@@ -175,7 +179,12 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
             out["tau_n_m"] = rms[6:9].tolist()
         return out
 
-    return {"trials": len(errs), **groups(errs), "copy": groups(copy_errs)}
+    return {
+        "trials": len(errs),
+        **groups(errs),
+        "copy": groups(copy_errs),
+        "cues": phase_cues(demos, limit),
+    }
 
 
 def _row(group: str, condition: str, verdicts: list[dict]) -> dict:

@@ -363,6 +363,8 @@ def _findings_text(results: dict) -> list[str]:
             )
             if "copy" in ol:
                 out.append("  " + _vs_copy(ol))
+            if ol.get("cues") and "tau_n_m" in ol:
+                out.append("  " + _cues_line(ol))
     return out
 
 
@@ -505,6 +507,21 @@ def write_report(out: Path, protocol, record: dict, specs, summaries: dict) -> d
     tmp.write_text(render(results, fig))
     tmp.replace(out / "report.md")
     return results
+
+
+def _cues_line(ol: dict) -> str:
+    """The events before each operator phase switch in the slave's τ beside the model's τ
+    error (issue 14, rung 1)."""
+    cues = ol["cues"]
+    parts = [
+        f"{name} " + "/".join(f"{v:.3f}" for v in c["tau_n_m"])
+        for name, c in cues.items()
+    ]
+    err = "/".join(f"{v:.3f}" for v in ol["tau_n_m"])
+    return (
+        "Cue before each operator phase switch (median largest |Δτs| per joint in the 200 ms "
+        "before it, N m): " + "; ".join(parts) + f" — vs the model's τ RMS error {err} N m."
+    )
 
 
 def _vs_copy(ol: dict) -> str:

@@ -23,17 +23,19 @@ PHASES_4CH = [
     "operator:scoop",
     "partner:approach",
     "partner:push",
-    "operator:lift",
     "partner:press",
-    "operator:transport",
+    "operator:lift",
     "partner:transport",
+    "operator:transport",
     "operator:lower",
     "partner:release",
     "operator:unload",
     "partner:retreat",
     "operator:retreat",
 ]
-"""What operator and partner go through in a successful 4ch salad trial, in order."""
+"""What operator and partner go through in a successful 4ch salad trial, in order: the
+partner presses, and the operator lifts when it feels the food and the press on the spoon it
+holds off the plate (docs/sim.md)."""
 
 
 @pytest.fixture(scope="module")
