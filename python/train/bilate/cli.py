@@ -62,6 +62,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         method=args.method,
         target=args.target,
         epochs=args.epochs,
+        patience=args.patience,
         batch_size=args.batch_size,
         lr=args.lr,
         seed=args.seed,
@@ -350,6 +351,14 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     )
     train.add_argument(
         "--epochs", type=int, default=1000, metavar="N", help="epochs (default 1000)"
+    )
+    train.add_argument(
+        "--patience",
+        type=int,
+        default=0,
+        metavar="N",
+        help="stop after N epochs without a lower validation loss and keep the best epoch's "
+        "weights (default 0: every epoch, the last weights, as the paper)",
     )
     train.add_argument(
         "--seed", type=int, default=0, metavar="N", help="weights, order and split (default 0)"

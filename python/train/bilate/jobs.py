@@ -128,6 +128,7 @@ def run_job(job: Job) -> dict:
             method=a["method"],
             target=a["target"],
             epochs=a["epochs"],
+            patience=a.get("patience", 0),
             seed=a["seed"],
             val_fraction=a["val_fraction"],
             input_noise=a["input_noise"],
@@ -135,7 +136,14 @@ def run_job(job: Job) -> dict:
             threads=1,
         )
         result = train(a["data"], out, config, progress=False)
-        keep = ("final_train_loss", "final_val_loss", "best_val_loss", "best_val_epoch", "epochs")
+        keep = (
+            "final_train_loss",
+            "final_val_loss",
+            "best_val_loss",
+            "best_val_epoch",
+            "epochs",
+            "epochs_run",
+        )
         return {k: result.summary[k] for k in keep if k in result.summary}
     if job.kind == "eval":
         from bilate.evaluate import EvalConfig, evaluate

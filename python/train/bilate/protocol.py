@@ -53,7 +53,11 @@ class TrainSpec:
     """Training of every model."""
 
     epochs: int
-    """Epochs over all phase-offset sequences (20 per trial): 50 = the paper's 1000 passes."""
+    """Epochs over all phase-offset sequences (20 per trial): 50 = the paper's 1000 passes;
+    with `patience`, the most."""
+    patience: int = 0
+    """Validation-loss stopping: stop after this many epochs without improvement and keep
+    the best epoch's weights (0: every epoch, the last weights, the paper)."""
     seed: int = 0
     """Weights, order and validation split."""
     val_fraction: float = 0.2
@@ -138,6 +142,10 @@ def _check(p: Protocol, where: str) -> None:
     if p.collect.max_attempts_per_food < p.collect.trials_per_food:
         raise ProtocolError(f"{where}: collect.max_attempts_per_food < trials_per_food")
     positive("train.epochs", p.train.epochs)
+    if isinstance(p.train.patience, bool) or not isinstance(p.train.patience, int):
+        raise ProtocolError(f"{where}: train.patience must be an integer >= 0")
+    if p.train.patience < 0:
+        raise ProtocolError(f"{where}: train.patience must be an integer >= 0")
     for r in p.train.remedies:
         if r not in REMEDIES:
             raise ProtocolError(

@@ -513,10 +513,7 @@ def _cues_line(ol: dict) -> str:
     """The events before each operator phase switch in the slave's τ beside the model's τ
     error (issue 14, rung 1)."""
     cues = ol["cues"]
-    parts = [
-        f"{name} " + "/".join(f"{v:.3f}" for v in c["tau_n_m"])
-        for name, c in cues.items()
-    ]
+    parts = [f"{name} " + "/".join(f"{v:.3f}" for v in c["tau_n_m"]) for name, c in cues.items()]
     err = "/".join(f"{v:.3f}" for v in ol["tau_n_m"])
     return (
         "Cue before each operator phase switch (median largest |Δτs| per joint in the 200 ms "

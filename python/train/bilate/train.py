@@ -89,7 +89,11 @@ class TrainConfig:
     target: str = "absolute"
     """"absolute" (paper) or "residual" (DESIGN §5): what the network predicts."""
     epochs: int = 1000
-    """Passes over the training sequences (paper: 1000)."""
+    """Passes over the training sequences (paper: 1000); with `patience`, the most."""
+    patience: int = 0
+    """Stop once the validation loss has not improved for this many epochs, and keep the
+    weights of the epoch with the lowest validation loss (0: run every epoch and keep the
+    last, the paper). Needs validation trials (`val_fraction` > 0)."""
     batch_size: int = 100
     """Sequences per optimiser step, over all processes (paper: 100)."""
     lr: float = 1e-3
@@ -134,6 +138,9 @@ class TrainConfig:
         if self.normalization not in NORMALIZATIONS:
             raise TrainConfigError(f"unknown normalization {self.normalization!r}")
         _check_int("epochs", self.epochs, 1)
+        _check_int("patience", self.patience, 0)
+        if self.patience > 0 and self.val_fraction == 0:
+            raise TrainConfigError("patience needs validation trials (val_fraction > 0)")
         _check_int("batch_size", self.batch_size, 1)
         _check_int("seed", self.seed, 0)
         _check_int("threads", self.threads, 0)
@@ -466,6 +473,7 @@ def _train(
         seed=config.seed,
     )
     history: list[dict[str, Any]] = []
+    stopper = _Stopper()
     bar = tqdm(
         range(1, config.epochs + 1),
         desc=f"train {config.method}",
@@ -496,7 +504,11 @@ def _train(
         bar.set_postfix(
             loss=f"{train_loss:.3e}", val="-" if val_loss is None else f"{val_loss:.3e}"
         )
+        if config.patience > 0 and _early_stop(stopper, model, val_loss, config.patience, ctx):
+            break
     bar.close()
+    if config.patience > 0 and stopper.best_state is not None:
+        model.load_state_dict(stopper.best_state)
 
     if not ctx.is_main:
         if ctx.distributed:
@@ -535,6 +547,40 @@ def _train(
     return TrainResult(out=out, history=history, summary=summary, model=model.eval())
 
 
+@dataclass
+class _Stopper:
+    """Validation-loss stopping: the best epoch so far and its weights."""
+
+    best_loss: float = math.inf
+    best_state: dict[str, torch.Tensor] | None = None
+    since_best: int = 0
+
+
+def _early_stop(
+    stopper: _Stopper,
+    model: torch.nn.Module,
+    val_loss: float | None,
+    patience: int,
+    ctx: DistContext,
+) -> bool:
+    """Records this epoch's validation loss (main process); whether to stop now, agreed by
+    every process."""
+    stop = False
+    if ctx.is_main and val_loss is not None:
+        if val_loss < stopper.best_loss:
+            stopper.best_loss = val_loss
+            stopper.best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+            stopper.since_best = 0
+        else:
+            stopper.since_best += 1
+        stop = stopper.since_best >= patience
+    if ctx.distributed:
+        flag = torch.tensor([1 if stop else 0])
+        dist.broadcast(flag, 0)
+        stop = bool(flag.item())
+    return stop
+
+
 def _summary(
     data: TrialSet,
     config: TrainConfig,
@@ -547,6 +593,8 @@ def _summary(
     best = min(vals) if vals else (None, None)
     return {
         "epochs": config.epochs,
+        "epochs_run": len(history),
+        "patience": config.patience,
         "batch_size": config.batch_size,
         "lr": config.lr,
         "seed": config.seed,

@@ -86,6 +86,25 @@ def test_training_lowers_the_loss_and_the_export_reloads_identically(
         assert torch.equal(loaded.model(x)[0], result.model(x)[0])
 
 
+def test_validation_stopping_keeps_the_best_epochs_weights(demos: Path, tmp_path: Path) -> None:
+    # A learning rate this high makes the validation loss wander, so "best" is not "last".
+    config = small(epochs=40, patience=4, lr=0.05)
+    result = train(demos, tmp_path / "model", config, progress=False)
+    vals = [h["val_loss"] for h in result.history]
+    best = min(range(len(vals)), key=vals.__getitem__)
+    summary = load_model(tmp_path / "model").header.training
+    assert summary["best_val_epoch"] == best + 1 and summary["epochs_run"] == len(vals)
+    # It ran until `patience` epochs passed without a new best, or to the end.
+    assert len(vals) == 40 or len(vals) == best + 1 + 4
+    assert all(v >= vals[best] for v in vals[best + 1 :])
+    # The saved weights are the best epoch's: their validation loss is the best one.
+    data = train_module.load_dataset(demos, config.dataset_config())
+    model = load_model(tmp_path / "model").model.eval()
+    val = train_module._split_to(data.val, torch.device("cpu"))
+    again = train_module._evaluate(model, val, config.batch_size)
+    assert again == pytest.approx(vals[best], rel=1e-5)
+
+
 def test_a_seed_fixes_the_run_on_cpu(demos: Path, tmp_path: Path) -> None:
     def weights(seed: int, name: str) -> dict[str, torch.Tensor]:
         train(demos, tmp_path / name, small(epochs=2, seed=seed), progress=False)
@@ -151,6 +170,8 @@ def test_masked_mse_ignores_padded_steps() -> None:
         {"val_fraction": 1.0},
         {"seed": -1},
         {"hidden_size": 0},
+        {"patience": -1},
+        {"patience": 3, "val_fraction": 0.0},
     ],
 )
 def test_bad_train_configs_are_refused(overrides: dict) -> None:
