@@ -26,7 +26,7 @@ def phase_cues(demos: Path, limit: int = 8) -> dict[str, dict]:
     for path in sorted(Path(demos).glob("*.mcap"))[:limit]:
         slave = np.asarray(read_trial(path).slave, dtype=np.float64)
         for phase in read_world(path).phases:
-            i = int(round(phase.t_s * 1000.0))
+            i = round(phase.t_s * 1000.0)
             if phase.actor != "operator" or i < 2 * WINDOW_MS or i >= len(slave):
                 continue
             ref = slave[i - 2 * WINDOW_MS : i - WINDOW_MS].mean(axis=0)

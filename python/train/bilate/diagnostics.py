@@ -146,7 +146,6 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     import json
 
     from bilate.cues import phase_cues
-
     from bilate.dataset import DatasetConfig, split_trials
     from bilate.export import read_header
     from bilate.policy import make_policy
