@@ -36,7 +36,7 @@ policy-host: setup
 lint: setup
 	$(CARGO) fmt --all --check
 	$(CARGO) clippy --all-targets --all-features -- -D warnings
-	PYO3_PYTHON=$(abspath $(PY)) $(CARGO) clippy -p py_bridge --all-targets -- -D warnings
+	PYO3_PYTHON=$(abspath $(PY)) $(CARGO) clippy -p py_bridge --features abi3 --all-targets -- -D warnings
 	PYO3_PYTHON=$(abspath $(PY)) $(CARGO) clippy -p policy_host --all-targets -- -D warnings
 
 rust-test: build
