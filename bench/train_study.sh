@@ -1,14 +1,15 @@
 #!/bin/bash
 # One training study (docs/experiment.md, issue 14 rung 4): train one model, evaluate it on
 # the paper's 12 conditions x 5 and on the four trained scenarios' collection seeds.
-# usage: bench/train_study.sh NAME METHOD TARGET EPOCHS PATIENCE DEMOS
+# usage: [EXTRA_TRAIN="--lr X ..."] bench/train_study.sh NAME METHOD TARGET EPOCHS PATIENCE DEMOS
 set -e
 cd "$(dirname "$0")/.."
 NAME=$1; METHOD=$2; TARGET=$3; EPOCHS=$4; PATIENCE=$5; DEMOS=$6
+# Optional: EXTRA_TRAIN="--lr 3e-3 --batch-size 50" (extra bilate train flags)
 OUT=out/study/$NAME
 mkdir -p out/study
 start=$(date +%s)
-.venv/bin/bilate train --data $DEMOS --out $OUT/model --method $METHOD --target $TARGET --epochs $EPOCHS --patience $PATIENCE --device cpu --no-progress --overwrite > $OUT.train.log 2>&1
+.venv/bin/bilate train --data $DEMOS --out $OUT/model --method $METHOD --target $TARGET --epochs $EPOCHS --patience $PATIENCE --device cpu --no-progress --overwrite $EXTRA_TRAIN > $OUT.train.log 2>&1
 mid=$(date +%s)
 .venv/bin/bilate eval --model $OUT/model --conditions paper --trials 5 --seed 1000 --out $OUT/paper --no-progress > $OUT.eval.log 2>&1
 for i in 0 1 2 3; do

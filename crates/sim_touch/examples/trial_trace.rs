@@ -1,19 +1,24 @@
-//! Prints a trial's events and a 50 ms trace of spoon, food and fork (debugging aid).
+//! Prints a trial's events and a trace of spoon, food and fork every 100 ms (debugging aid;
+//! `TRACE_MS=10` for another period, `TRACE_FROM_S`/`TRACE_TO_S` for a window).
 //! `cargo run -p sim_touch --example trial_trace -- FOOD MODE SEED`
 
 use bilateral::{ControllerConfig, Mode};
 use sim_touch::{Drive, Sample, Scenario, TrialSink, run_trial};
 
-struct Trace;
+struct Trace {
+    every_ms: u64,
+    from_s: f64,
+    to_s: f64,
+}
 
 impl TrialSink for Trace {
     fn sample(&mut self, s: &Sample<'_>) {
         let k = (s.t_s * 1000.0).round() as u64;
-        if k % 100 == 0 {
-            let (spoon, _) = s.world.spoon();
+        if k % self.every_ms == 0 && (self.from_s..=self.to_s).contains(&s.t_s) {
+            let (spoon, up) = s.world.spoon();
             let c = &s.report.contacts;
             println!(
-                "t={:.2} spoon=({:+.3},{:+.3},{:+.3}) food=({:+.3},{:+.3},{:+.3}) fork=({:+.3},{:+.3},{:+.3}) Fs={:.2} Ff={:.2} Fpa={:.2} Fpb={:.2} Fsp={:.2} tau_s={:+.3?}",
+                "t={:.2} spoon=({:+.3},{:+.3},{:+.3}) food=({:+.3},{:+.3},{:+.3}) fork=({:+.3},{:+.3},{:+.3}) Fs={:.2} Ff={:.2} Fpa={:.2} Fpb={:.2} Fsp={:.2} tau_s={:+.3?} up=({:+.3},{:+.3},{:+.3})",
                 s.t_s,
                 spoon.x,
                 spoon.y,
@@ -29,7 +34,10 @@ impl TrialSink for Trace {
                 c.food_plate_a_n,
                 c.food_plate_b_n,
                 c.spoon_plate_n,
-                s.step.est_s.tau_res.as_slice()
+                s.step.est_s.tau_res.as_slice(),
+                up.x,
+                up.y,
+                up.z
             );
         }
     }
@@ -46,6 +54,12 @@ fn main() {
         _ => Mode::Teleop4ch,
     };
     let seed: u64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let env_f = |k: &str, d: f64| std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
+    let mut trace = Trace {
+        every_ms: env_f("TRACE_MS", 100.0).max(1.0) as u64,
+        from_s: env_f("TRACE_FROM_S", 0.0),
+        to_s: env_f("TRACE_TO_S", f64::INFINITY),
+    };
     let extra = std::env::var("SCN_EXTRA").unwrap_or_default().replace("\\n", "\n");
     let text = format!("name = \"{food}\"\n{extra}\n[food]\nname = \"{food}\"\n");
     let scenario = Scenario::from_toml(&text, "inline").unwrap();
@@ -54,7 +68,7 @@ fn main() {
         Drive::Teleop(mode),
         seed,
         &ControllerConfig::default(),
-        Some(&mut Trace),
+        Some(&mut trace),
     )
     .unwrap();
     println!("{}", serde_json::to_string(&s).unwrap());
