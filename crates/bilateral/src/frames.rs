@@ -1,5 +1,6 @@
 //! Fixed-size frames exchanged with policy clients over shared memory. `#[repr(C)]`, no
 //! pointers, mirrored field by field by `python/train/bilate/frames.py` (ctypes).
+//! Mode codes (4 = safe stop), flags, command limits, acceptance: `docs/ipc-contract.md`.
 //! Nine-vectors are ordered θ1..3, θ̇1..3, τ1..3.
 //!
 //! With the `iceoryx2` feature both frames derive iceoryx2's `ZeroCopySend` with the stable
