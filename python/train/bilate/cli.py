@@ -70,6 +70,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         val_fraction=args.val_fraction,
         input_noise=args.input_noise,
         threads=args.threads,
+        init=str(args.init) if args.init else "",
     )
     result = train(
         args.data, args.out, config, progress=not args.no_progress, overwrite=args.overwrite
@@ -92,12 +93,13 @@ def _cmd_collect(args: argparse.Namespace) -> int:
         seed=args.seed,
         model=args.model,
         beta=args.beta,
+        keep_failures=args.keep_failures,
         **({"foods": tuple(foods)} if foods else {}),
     )
     summary = collect(config, progress=not args.no_progress)
     short = {k: summary[k] for k in ("kept", "discarded", "success_rate")}
     short["foods"] = {
-        f: {"kept": v["kept"], "discarded": v["discarded"], "reasons": v["reasons"]}
+        f: {k: v[k] for k in ("kept", "discarded", "failed", "reasons")}
         for f, v in summary["foods"].items()
     }
     json.dump(short, sys.stdout, indent=2)
@@ -132,6 +134,11 @@ def _add_collect(sub: argparse._SubParsersAction) -> None:
     collect.add_argument("--trials-per-food", type=int, default=20, metavar="N")
     collect.add_argument("--max-attempts-per-food", type=int, default=200, metavar="N")
     collect.add_argument("--seed", type=int, default=0, metavar="N")
+    collect.add_argument(
+        "--keep-failures",
+        action="store_true",
+        help="keep every attempt, failed ones too (DAgger labels: --trials-per-food attempts)",
+    )
     collect.add_argument("--no-progress", action="store_true", help="no progress bar")
     collect.set_defaults(func=_cmd_collect)
 
@@ -401,6 +408,13 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
         default=1,
         metavar="N",
         help="CPU threads for torch (default 1, fastest for this small model; 0: torch's choice)",
+    )
+    train.add_argument(
+        "--init",
+        type=Path,
+        metavar="MODEL_DIR",
+        help="start from this model's weights and normalisation (fine-tuning, e.g. DAgger "
+        "rounds; method, target and size must match; default: fresh weights, the paper)",
     )
     train.add_argument(
         "--overwrite", action="store_true", help="replace an existing --out folder at the end"

@@ -46,6 +46,10 @@ class CollectConfig:
     """The SM-4CH model folder whose policy shares the slave's command (method `shared`)."""
     beta: float = 0.5
     """The operator's share of the slave's command (method `shared`), in [0, 1]."""
+    keep_failures: bool = False
+    """Keep every attempt, failed ones too (DAgger: the operator's master labels every state
+    the policy leads the slave into, including those of trials that fail). Each food then
+    gets exactly `trials_per_food` attempts; the summary still counts the successes."""
 
     def __post_init__(self) -> None:
         if self.method not in DRIVES:
@@ -102,27 +106,30 @@ def collect(config: CollectConfig, progress: bool = True) -> dict:
                 result = bilate_sim.run_trial(
                     scenario, drive, seed=seed, out=str(file), policy=policy, beta=config.beta
                 )
-            if result["success"]:
+            if result["success"] or config.keep_failures:
                 file.rename(out / file.name)
                 kept.append(seed)
                 bar.update(1)
-            else:
-                file.unlink()
+            if not result["success"]:
+                if not config.keep_failures:
+                    file.unlink()
                 discarded += 1
                 reasons[result["reason"]] += 1
             bar.set_postfix(food=food, kept=len(kept), discarded=discarded)
         summary["foods"][food] = {
             "kept": len(kept),
-            "discarded": discarded,
+            "discarded": 0 if config.keep_failures else discarded,
+            "failed": discarded,
             "reasons": dict(reasons),
             "seeds": kept,
         }
     bar.close()
     shutil.rmtree(partial, ignore_errors=True)
     kept_total = sum(f["kept"] for f in summary["foods"].values())
-    tried = kept_total + sum(f["discarded"] for f in summary["foods"].values())
+    tried = sum(f["kept"] + f["discarded"] for f in summary["foods"].values())
+    failed = sum(f["failed"] for f in summary["foods"].values())
     summary["kept"] = kept_total
     summary["discarded"] = tried - kept_total
-    summary["success_rate"] = kept_total / tried if tried else 0.0
+    summary["success_rate"] = (tried - failed) / tried if tried else 0.0
     (out / "collect.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -639,8 +639,15 @@ def split_trials(names: list[str], config: DatasetConfig) -> set[str]:
     return val
 
 
-def load_dataset(folder: str | os.PathLike[str], config: DatasetConfig) -> TrialSet:
-    """Read every `*.mcap` trial of `folder` and build a `TrialSet` per `config`."""
+def load_dataset(
+    folder: str | os.PathLike[str],
+    config: DatasetConfig,
+    norms: tuple[Normalizer, Normalizer] | None = None,
+) -> TrialSet:
+    """Read every `*.mcap` trial of `folder` and build a `TrialSet` per `config`.
+
+    `norms` = (input, target) normalisers to use instead of fitting them on the training
+    trials (fine-tuning a model on new data keeps the model's own)."""
     files = trial_files(folder)
     trials = [read_trial(path, config.source_period_s) for path in files]
     names = [path.name for path in files]
@@ -663,12 +670,15 @@ def load_dataset(folder: str | os.PathLike[str], config: DatasetConfig) -> Trial
             )
         )
 
-    input_norm = Normalizer.fit(
-        np.concatenate([x for _, _, x, _ in train_seqs]), config.normalization
-    )
-    target_norm = Normalizer.fit(
-        np.concatenate([y for _, _, _, y in train_seqs]), config.normalization
-    )
+    if norms is not None:
+        input_norm, target_norm = norms
+    else:
+        input_norm = Normalizer.fit(
+            np.concatenate([x for _, _, x, _ in train_seqs]), config.normalization
+        )
+        target_norm = Normalizer.fit(
+            np.concatenate([y for _, _, _, y in train_seqs]), config.normalization
+        )
     d_in, d_out = config.input_dim, config.target_dim
     return TrialSet(
         folder=Path(folder),

@@ -57,7 +57,7 @@ from bilate.dataset import (
     TrialSet,
     load_dataset,
 )
-from bilate.export import ModelHeader, export_model
+from bilate.export import LoadedModel, ModelHeader, export_model, load_model
 from bilate.models import LstmModel, ModelConfig, ModelConfigError
 
 DEVICES: tuple[str, ...] = ("auto", "cpu", "cuda")
@@ -121,6 +121,11 @@ class TrainConfig:
     One is fastest for this model: its per-step matrices are small, so more threads add
     synchronisation, not speed (bench/train_throughput.py: 7 s vs 40 s per paper-size epoch
     on a shared 2-core VM). Under torchrun each process is one of the workers."""
+    init: str = ""
+    """Model folder to start from: its weights and its normalisation (so the weights keep
+    their meaning on the new data); its method, target and size must match this run's.
+    Fine-tuning, e.g. the DAgger rounds (docs/experiment.md). Empty: fresh weights seeded by
+    `seed` and a normalisation fitted on the training trials (the paper)."""
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -158,6 +163,8 @@ class TrainConfig:
             raise TrainConfigError(f"input_noise must be >= 0 and finite, got {self.input_noise!r}")
         if not isinstance(self.all_phases, bool):
             raise TrainConfigError(f"all_phases must be a bool, got {self.all_phases!r}")
+        if not isinstance(self.init, str):
+            raise TrainConfigError(f"init must be a model folder path, got {self.init!r}")
         try:
             self.model_config()
         except ModelConfigError as exc:
@@ -441,6 +448,20 @@ def train(
             dist.destroy_process_group()
 
 
+def _init_model(config: TrainConfig) -> LoadedModel:
+    """The `init` model, checked against the run (TrainError naming the mismatch)."""
+    start = load_model(config.init)
+    h = start.header
+    if (h.method, h.target) != (config.method, config.target):
+        raise TrainError(
+            f"{config.init}: a {h.method} model with target {h.target}, "
+            f"not {config.method} / {config.target}"
+        )
+    if h.config != config.model_config():
+        raise TrainError(f"{config.init}: network size differs from this run's")
+    return start
+
+
 def _train(
     data_dir: Path,
     out: Path,
@@ -451,9 +472,14 @@ def _train(
     overwrite: bool,
 ) -> TrainResult:
     t0 = time.monotonic()
-    data: TrialSet = load_dataset(data_dir, config.dataset_config())
+    start = _init_model(config) if config.init else None
+    norms = (start.header.input_norm, start.header.target_norm) if start else None
+    data: TrialSet = load_dataset(data_dir, config.dataset_config(), norms=norms)
     torch.manual_seed(config.seed)
-    model = LstmModel(config.model_config()).to(device)
+    model = LstmModel(config.model_config())
+    if start is not None:
+        model.load_state_dict(start.model.state_dict())
+    model = model.to(device)
     net: torch.nn.Module = model
     if ctx.distributed:
         device_ids = [device.index] if device.type == "cuda" else None
@@ -598,6 +624,7 @@ def _summary(
         "batch_size": config.batch_size,
         "lr": config.lr,
         "seed": config.seed,
+        "init": config.init,
         "device": str(device),
         "world_size": ctx.world_size,
         "final_train_loss": history[-1]["train_loss"],

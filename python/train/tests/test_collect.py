@@ -40,6 +40,23 @@ def test_collect_counts_discarded_trials_and_their_reasons(tmp_path: Path):
     assert len(list(out.glob("*.mcap"))) == f["kept"]
 
 
+def test_keep_failures_keeps_every_attempt_and_still_counts_the_failures(tmp_path: Path):
+    # DAgger labels: failed attempts are kept too, exactly trials_per_food per food.
+    out = tmp_path / "all"
+    s = collect(
+        CollectConfig(
+            method="possym", out=out, foods=("salad1",), trials_per_food=3, keep_failures=True
+        ),
+        progress=False,
+    )
+    f = s["foods"]["salad1"]
+    files = sorted(p.name for p in out.glob("*.mcap"))
+    assert files == [f"salad1-{k:05d}.mcap" for k in range(3)]
+    assert f["kept"] == 3 and f["discarded"] == 0 and s["discarded"] == 0
+    assert f["failed"] == sum(f["reasons"].values())
+    assert s["success_rate"] == pytest.approx((3 - f["failed"]) / 3)
+
+
 def test_bad_collect_input_is_refused(tmp_path: Path):
     with pytest.raises(CollectError, match="cheesecake"):
         CollectConfig(method="4ch", out=tmp_path, foods=("cheesecake",))

@@ -105,6 +105,34 @@ def test_validation_stopping_keeps_the_best_epochs_weights(demos: Path, tmp_path
     assert again == pytest.approx(vals[best], rel=1e-5)
 
 
+def test_init_starts_from_the_models_weights_and_keeps_its_normalisation(
+    demos: Path, tmp_path: Path
+) -> None:
+    first = train(demos, tmp_path / "first", small(epochs=5), progress=False)
+    # Fine-tune on other data: the normalisation stays the first model's, and the first
+    # epoch starts from its weights (its validation loss on the first data is reproduced).
+    other = tmp_path / "other"
+    other.mkdir()
+    for r, n in enumerate((900, 1100, 1300, 800)):
+        write_trial(other / f"trial_{r:03d}.mcap", 10 + r, samples=n)
+    init = small(epochs=1, lr=1e-12, init=str(tmp_path / "first"))
+    tuned = train(other, tmp_path / "tuned", init, progress=False)
+    h0, h1 = load_model(tmp_path / "first").header, load_model(tmp_path / "tuned").header
+    assert h1.input_norm == h0.input_norm and h1.target_norm == h0.target_norm
+    assert h1.training["init"] == str(tmp_path / "first")
+    a, b = first.model.state_dict(), tuned.model.state_dict()
+    assert all(torch.allclose(a[k], b[k], atol=1e-9) for k in a)  # lr 1e-12: barely moved
+
+
+def test_init_refuses_a_model_of_another_method_or_size(demos: Path, tmp_path: Path) -> None:
+    train(demos, tmp_path / "ss", small(method="ss-4ch", epochs=1), progress=False)
+    with pytest.raises(TrainError, match="ss-4ch model"):
+        train(demos, tmp_path / "x", small(init=str(tmp_path / "ss")), progress=False)
+    train(demos, tmp_path / "big", small(epochs=1, hidden_size=8), progress=False)
+    with pytest.raises(TrainError, match="network size"):
+        train(demos, tmp_path / "y", small(init=str(tmp_path / "big")), progress=False)
+
+
 def test_a_seed_fixes_the_run_on_cpu(demos: Path, tmp_path: Path) -> None:
     def weights(seed: int, name: str) -> dict[str, torch.Tensor]:
         train(demos, tmp_path / name, small(epochs=2, seed=seed), progress=False)
