@@ -253,6 +253,7 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                     "input_noise": spec.input_noise,
                     "epochs": spec.epochs or p.train.epochs,
                     "patience": p.train.patience,
+                    "lr": p.train.lr,
                     "seed": p.train.seed,
                     "val_fraction": p.train.val_fraction,
                     "data": str(out / f"demos-{spec.data}"),

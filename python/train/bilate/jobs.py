@@ -129,6 +129,7 @@ def run_job(job: Job) -> dict:
             target=a["target"],
             epochs=a["epochs"],
             patience=a.get("patience", 0),
+            lr=a.get("lr", 1e-3),
             seed=a["seed"],
             val_fraction=a["val_fraction"],
             input_noise=a["input_noise"],

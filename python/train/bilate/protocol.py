@@ -58,6 +58,8 @@ class TrainSpec:
     patience: int = 0
     """Validation-loss stopping: stop after this many epochs without improvement and keep
     the best epoch's weights (0: every epoch, the last weights, the paper)."""
+    lr: float = 1e-3
+    """Adam learning rate of every model (chosen on validation loss, demonstrations only)."""
     seed: int = 0
     """Weights, order and validation split."""
     val_fraction: float = 0.2
@@ -146,6 +148,9 @@ def _check(p: Protocol, where: str) -> None:
         raise ProtocolError(f"{where}: train.patience must be an integer >= 0")
     if p.train.patience < 0:
         raise ProtocolError(f"{where}: train.patience must be an integer >= 0")
+    lr = p.train.lr
+    if isinstance(lr, bool) or not isinstance(lr, int | float) or not 0 < lr < float("inf"):
+        raise ProtocolError(f"{where}: train.lr must be a positive number, got {lr!r}")
     for r in p.train.remedies:
         if r not in REMEDIES:
             raise ProtocolError(

@@ -182,6 +182,18 @@ def _pct(x: float | None) -> str:
     return "—" if x is None else f"{100 * x:.1f} %"
 
 
+def _epochs_text(train: dict) -> str:
+    """The training length as the report states it (paper: 1000 passes)."""
+    e = train["epochs"]
+    text = f"{e} epochs over the 20 phase offsets (= {20 * e} passes; paper 1000)"
+    if train.get("patience", 0):
+        text += (
+            f", stopped after {train['patience']} epochs without a lower validation loss "
+            "(the best epoch's weights kept)"
+        )
+    return text
+
+
 def render(results: dict, fig: dict) -> str:
     """report.md."""
     rec = results["protocol"]
@@ -209,9 +221,9 @@ def render(results: dict, fig: dict) -> str:
         f"(from {proto['collect']['seed']}).",
         f"- Versions: {', '.join(f'{k} {v}' for k, v in rec['versions'].items())}.",
         f"- Protocol: {proto['collect']['trials_per_food']} demonstrations per trained food and "
-        f"collection method; {proto['train']['epochs']} epochs over the 20 phase offsets "
-        f"(= {20 * proto['train']['epochs']} passes; paper 1000); batch 100, Adam, MSE, "
-        f"2x50 LSTM; {proto['eval']['trials']} trials per condition.",
+        f"collection method; {_epochs_text(proto['train'])}; batch 100, Adam "
+        f"(lr {proto['train'].get('lr', 1e-3):g}), MSE, 2x50 LSTM; "
+        f"{proto['eval']['trials']} trials per condition.",
         "",
         "## Table III — success rate [%], this simulation beside the paper",
         "",

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from bilate.cli import main
-from bilate.experiment import ExperimentConfig, ExperimentError, run_experiment
+from bilate.experiment import ExperimentConfig, ExperimentError, model_specs, run_experiment
 from bilate.protocol import ProtocolError, load_protocol
 
 MINI = """
@@ -162,7 +162,12 @@ def test_shipped_protocols_load_and_quick_is_smaller() -> None:
     assert full.eval.conditions == quick.eval.conditions == "paper"
     assert full.collect.trials_per_food == 20 and full.train.epochs * 20 == 1000
     assert quick.collect.trials_per_food < full.collect.trials_per_food
-    assert quick.train.epochs < full.train.epochs
+    # Cheaper to train: trials x epochs summed over the models each protocol trains (quick
+    # trains fewer models for more epochs, to convergence; docs/experiment.md).
+    def cost(p) -> int:
+        return sum(p.collect.trials_per_food * (s.epochs or p.train.epochs) for s in model_specs(p))
+
+    assert cost(quick) < cost(full)
     assert full.digest() != quick.digest()
 
 
