@@ -162,6 +162,7 @@ def test_shipped_protocols_load_and_quick_is_smaller() -> None:
     assert full.eval.conditions == quick.eval.conditions == "paper"
     assert full.collect.trials_per_food == 20 and full.train.epochs * 20 == 1000
     assert quick.collect.trials_per_food < full.collect.trials_per_food
+
     # Cheaper to train: trials x epochs summed over the models each protocol trains (quick
     # trains fewer models for more epochs, to convergence; docs/experiment.md).
     def cost(p) -> int:
