@@ -65,7 +65,7 @@ $(BENCH_MODEL): bench/policy_model.py | venv
 	$(PY) bench/policy_model.py $(dir $(BENCH_MODEL))
 
 # The main job, small: `bilate experiment --quick` (protocols/quick.toml) — demonstrations
-# under 4ch and position-symmetric control, the three methods and their remedies trained,
+# under 4ch and position-symmetric control, the paper's three models trained to convergence,
 # evaluated on the paper's 12 conditions and held-out ones, replay diagnostics, report and
 # figures in out/experiment-quick; the Table III-shaped table is printed at the end. A second
 # run reuses every complete stage. The full protocol: `make experiment` (≤ 60 min).
