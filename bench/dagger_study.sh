@@ -9,6 +9,8 @@
 # usage: bench/dagger_study.sh NAME INIT_MODEL DEMOS "BETAS" TRIALS_PER_FOOD EPOCHS PATIENCE
 #   e.g. bench/dagger_study.sh dagger5 out/study/abs-e400-p25/model out/exp-felt/demos-4ch \
 #        "0.8 0.6 0.4 0.2 0.0" 5 40 10
+# EXTRA_TRAIN (e.g. "--seed 1") is passed to every fine-tuning run; COLLECT_SEED (default
+# 20000) moves the collections' seeds, so that a second DAgger run meets other partners.
 set -e
 cd "$(dirname "$0")/.."
 NAME=$1; INIT=$2; DEMOS=$3; BETAS=$4; PER_FOOD=$5; EPOCHS=$6; PATIENCE=$7
@@ -22,10 +24,10 @@ for beta in $BETAS; do
   r=$((r + 1))
   round=$OUT/round$r
   rm -rf "$round"
-  # Collection seeds 20000 + 100 r (+ 1000 per food): disjoint from the demonstrations'
+  # Collection seeds COLLECT_SEED + 100 r (+ 1000 per food): disjoint from the demonstrations'
   # (0..) and the evaluation's (1000 + 100 i + k).
   .venv/bin/bilate collect --method shared --model "$prev" --beta "$beta" --out "$round" \
-    --trials-per-food "$PER_FOOD" --keep-failures --seed $((20000 + 100 * r)) --no-progress \
+    --trials-per-food "$PER_FOOD" --keep-failures --seed $((${COLLECT_SEED:-20000} + 100 * r)) --no-progress \
     > "$round.collect.json" 2>> "$LOG"
   agg=$OUT/data$r
   rm -rf "$agg"; mkdir -p "$agg"
@@ -35,7 +37,7 @@ for beta in $BETAS; do
   done
   .venv/bin/bilate train --data "$agg" --out "$OUT/model$r" --method sm-4ch --target absolute \
     --init "$prev" --epochs "$EPOCHS" --patience "$PATIENCE" --device cpu --no-progress \
-    --overwrite > "$OUT/model$r.train.json" 2>> "$LOG"
+    --overwrite $EXTRA_TRAIN > "$OUT/model$r.train.json" 2>> "$LOG"
   rate=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['success_rate'])" "$round.collect.json")
   echo "round $r beta $beta shared-collection success $rate trials $(ls "$agg" | wc -l)" | tee -a "$LOG"
   prev=$OUT/model$r
