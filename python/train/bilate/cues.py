@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bilate.dataset import read_trial
+from bilate.mcap_trial import read_trial
 from bilate.show import read_world
 
 WINDOW_MS = 200

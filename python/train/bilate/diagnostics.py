@@ -22,11 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bilate.dataset import read_trial
+from bilate.mcap_trial import read_trial
+from bilate.methods import REPLAY_LAW, input_dim, input_from_state, residual_base, target_is_slave
 from bilate.timing import STEPS_PER_PERIOD
-
-LAWS = {"4ch": "sm-4ch", "possym": "sm-wo-force"}
-"""Collection method → the autonomous law its recorded master is replayed under."""
 
 
 class MasterReplay:
@@ -55,7 +53,7 @@ def demo_seed(path: Path) -> tuple[str, int]:
 def _run(
     bilate_sim, scenario: Path, seed: int, master: np.ndarray, law: str, stride_ms: int
 ) -> dict:
-    dims = 6 if law == "sm-wo-force" else 9
+    dims = input_dim(law)
     return bilate_sim.run_trial(
         str(scenario),
         "autonomous",
@@ -73,7 +71,7 @@ def replay_same(
     """Diagnostic 1 over every demonstration of `demos`: successes per food."""
     import bilate_sim
 
-    law = LAWS[collection]
+    law = REPLAY_LAW[collection]
     per_food: dict[str, list[dict]] = {}
     for path in sorted(Path(demos).glob("*.mcap")):
         food, seed = demo_seed(path)
@@ -101,7 +99,7 @@ def replay_cross(
     as `bilate.evaluate`) replays demonstration (trials i + k) mod n of `demos`."""
     import bilate_sim
 
-    law = LAWS[collection]
+    law = REPLAY_LAW[collection]
     files = sorted(Path(demos).glob("*.mcap"))
     masters: dict[int, np.ndarray] = {}
     rows = []
@@ -128,8 +126,6 @@ def copy_prediction(method: str, slave: np.ndarray, horizon_s: float = 0.02) -> 
     """The predictor that has learned nothing: "copy the slave", extrapolated by its own
     velocity over the horizon — (θs + horizon·θ̇s, θ̇s, ∓τs) as `residual_base` signs τ
     (SM: -τs, the master's reaction under 4ch; SS: τs) — on slave states [..., 9]."""
-    from bilate.dataset import input_from_state, residual_base
-
     x = input_from_state(method, slave)
     pred = residual_base(method, x).astype(np.float64)
     pred[..., 0:3] += horizon_s * x[..., 3:6]
@@ -146,9 +142,10 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     import json
 
     from bilate.cues import phase_cues
-    from bilate.dataset import DatasetConfig, split_trials
+    from bilate.dataset_config import DatasetConfig
     from bilate.export import read_header
     from bilate.policy import make_policy
+    from bilate.sequencing import split_trials
 
     policy = make_policy(model, "native")  # the same figures on every machine
     dims = read_header(model).config.output_dim
@@ -157,11 +154,10 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     names = sorted(p.name for p in Path(demos).glob("*.mcap"))
     val = split_trials(names, DatasetConfig(**config))
     files = sorted(Path(demos).glob("*.mcap"), key=lambda p: (p.name not in val, p.name))
-    target_is_slave = policy.method == "ss-4ch"
     errs, copy_errs = [], []
     for path in files[:limit]:
         trial = read_trial(path)
-        target = trial.slave if target_is_slave else trial.master
+        target = trial.slave if target_is_slave(policy.method) else trial.master
         policy.reset()
         n = (trial.n_samples - 1) // STEPS_PER_PERIOD
         pred = np.array([policy.act(trial.slave[STEPS_PER_PERIOD * k]) for k in range(n)])

@@ -35,11 +35,9 @@ from bilate import __version__
 from bilate.collect import TRAINED_FOODS, default_scenarios
 from bilate.evaluate import PAPER_CONDITIONS
 from bilate.jobs import Job, clear, done, mark_done, run_job
+from bilate.methods import DATA_FOR, METHODS
 from bilate.protocol import REMEDIES, EvalSpec, Protocol, load_protocol
 
-DATA_FOR: dict[str, str] = {"sm-4ch": "4ch", "ss-4ch": "4ch", "sm-wo-force": "possym"}
-"""Method → the collection its demonstrations come from (paper §IV)."""
-METHODS: tuple[str, ...] = ("sm-4ch", "ss-4ch", "sm-wo-force")
 DAGGER_SEED_OFFSET = 100_000
 """Shared-control (dagger) collection seeds: disjoint from the demonstrations' and evaluation's."""
 

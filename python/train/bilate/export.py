@@ -26,7 +26,7 @@ stacked along dim 0, PyTorch's order; H = hidden_size, D = input_dim, k = 0..num
     gate_order       "ifgo" (PyTorch's gate order in the stacked weights)
     weights_file     "model.safetensors"
     weights_dtype    "float32"
-    normalization    {"input": N, "target": N}; N = bilate.dataset.Normalizer.to_dict():
+    normalization    {"input": N, "target": N}; N = bilate.normalizer.Normalizer.to_dict():
                      kind, offset, scale (z = (x - offset) / scale), mean, std, min, max, count
     training         free-form summary object (epochs, losses, data, seed, wall time, ...)
     code_version     bilate version that wrote the file
@@ -49,14 +49,11 @@ import safetensors.torch
 import torch
 
 from bilate import __version__
-from bilate.dataset import (
-    METHODS,
-    TARGETS,
-    DatasetError,
-    Normalizer,
-    input_dim,
-)
+from bilate.dataset_config import TARGETS
+from bilate.dataset_errors import DatasetError
+from bilate.methods import input_dim, parse_method
 from bilate.models import LstmModel, ModelConfig, ModelConfigError, tensor_shapes
+from bilate.normalizer import Normalizer
 
 FORMAT = "bilate.lstm"
 """Value of model.json's "format"."""
@@ -122,8 +119,7 @@ class ModelHeader:
     """bilate version that wrote the model."""
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise ModelError(f"unknown method {self.method!r}")
+        parse_method(self.method, ModelError)
         if self.target not in TARGETS:
             raise ModelError(f"unknown target {self.target!r}")
         dims = input_dim(self.method)

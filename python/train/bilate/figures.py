@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bilate.dataset import Trial
+from bilate.mcap_trial import Trial
 
 ROWS = (("θ₁ [rad]", 0), ("θ̇₁ [rad/s]", 3), ("τ₁ [N m]", 6))
 """(label, column) of the three joint-1 panels."""

@@ -36,7 +36,8 @@ LABELS: dict[str, str] = {
 """The paper's names of the methods (for tables and figures)."""
 
 DATA_FOR: dict[str, str] = {"sm-4ch": "4ch", "ss-4ch": "4ch", "sm-wo-force": "possym"}
-"""Method → the collection method (`bilate collect --method`) of its demonstrations."""
+"""Method → the collection method (`bilate collect --method`) of its demonstrations (paper
+§IV)."""
 
 REPLAY_LAW: dict[str, str] = {"4ch": "sm-4ch", "possym": "sm-wo-force"}
 """Collection method → the autonomous law its recorded master is replayed under (the method

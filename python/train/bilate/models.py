@@ -22,7 +22,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from bilate.dataset import input_dim
+from bilate.methods import input_dim
 
 State = tuple[torch.Tensor, torch.Tensor]
 """LSTM state (h, c), each [num_layers, batch, hidden_size]."""

@@ -5,13 +5,6 @@ from __future__ import annotations
 METHOD_ORDER: tuple[str, ...] = ("sm-wo-force", "ss-4ch", "sm-4ch")
 """Table III's column order."""
 
-METHOD_LABELS: dict[str, str] = {
-    "sm-wo-force": "SM-w/o-Force",
-    "ss-4ch": "SS-4CH",
-    "sm-4ch": "SM-4CH",
-}
-"""The paper's names of the methods."""
-
 TABLE_III: dict[str, dict[str, int]] = {
     "salad1": {"sm-wo-force": 5, "ss-4ch": 3, "sm-4ch": 5},
     "salad2": {"sm-wo-force": 5, "ss-4ch": 3, "sm-4ch": 5},

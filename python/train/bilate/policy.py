@@ -38,9 +38,9 @@ import os
 import numpy as np
 import torch
 
-from bilate.dataset import input_from_state, residual_base
 from bilate.export import LoadedModel, ModelError, ModelHeader, load_model
 from bilate.frames import FULL_DIMS
+from bilate.methods import input_from_state, residual_base
 from bilate.models import State
 
 BACKENDS: tuple[str, ...] = ("native", "torch")

@@ -11,7 +11,8 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from bilate.paper import METHOD_LABELS, METHOD_ORDER, TABLE_III, paper_total
+from bilate.methods import DATA_FOR, LABELS
+from bilate.paper import METHOD_ORDER, TABLE_III, paper_total
 
 REPLAY_VALID = 0.9
 """A same-partner replay rate at or above this validates the pipeline (issue 7: ≈ 100 %)."""
@@ -130,11 +131,7 @@ def findings(results: dict) -> dict:
 def _paper_table(results: dict) -> list[str]:
     paper = results["tables"].get("paper", {})
     methods = [m for m in METHOD_ORDER if m in paper]
-    head = (
-        "| Condition | Object | "
-        + " | ".join(f"{METHOD_LABELS[m]} | paper" for m in methods)
-        + " |"
-    )
+    head = "| Condition | Object | " + " | ".join(f"{LABELS[m]} | paper" for m in methods) + " |"
     lines = [head, "|---|---|" + "---|---|" * len(methods)]
     if not methods:
         return lines
@@ -238,7 +235,7 @@ def render(results: dict, fig: dict) -> str:
             rows = tables["paper"][m]["rows"]
             times = sorted(t for r in rows for t in r["failure_times_s"])
             med = f"; median time of failure {times[len(times) // 2]:.2f} s" if times else ""
-            lines.append(f"- {METHOD_LABELS[m]}: {_reason_text(_reasons(rows))}{med}")
+            lines.append(f"- {LABELS[m]}: {_reason_text(_reasons(rows))}{med}")
     lines += _diagnostics_text(results)
     lines += _beyond_text(results)
     lines += _demos_text(results)
@@ -264,7 +261,7 @@ def diagnose(results: dict, name: str) -> dict:
     model = results["models"][name]
     paper = tables["paper"][name]
     rate = paper["total"]["rate"]
-    collection = "possym" if model["method"] == "sm-wo-force" else "4ch"
+    collection = DATA_FOR[model["method"]]
     cross = results["diagnostics"].get(f"replay-cross-{collection}")
     cross_rate = cross["total"]["rate"] if cross else None
     d: dict = {"rate": rate, "replay_cross_rate": cross_rate}
@@ -393,7 +390,7 @@ def _diagnostics_text(results: dict) -> list[str]:
             "| Condition | "
             + " | ".join(header)
             + " | "
-            + " | ".join(METHOD_LABELS[m] for m in names)
+            + " | ".join(LABELS[m] for m in names)
             + " |",
             "|---|" + "---|" * (len(header) + len(names)),
         ]

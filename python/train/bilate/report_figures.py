@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from bilate import figures
-from bilate.dataset import Trial, read_trial
 from bilate.diagnostics import demo_seed
-from bilate.paper import METHOD_LABELS
+from bilate.mcap_trial import Trial, read_trial
+from bilate.methods import LABELS
 from bilate.timing import STEPS_PER_PERIOD, ZohAdapter
 
 DIVERGE_RAD = 0.05
@@ -105,7 +105,7 @@ def make_figures(out: Path, models: dict[str, Path], heldout_seed: int) -> dict:
                 runs / f"{name}.mcap",
             )
             info["runs"][name] = {k: r[k] for k in ("success", "reason", "time_s")}
-            series.append((f"{METHOD_LABELS[m]}: {'ok' if r['success'] else r['reason']}", run))
+            series.append((f"{LABELS[m]}: {'ok' if r['success'] else r['reason']}", run))
         columns.append((f"partner {partner}er than in training", series))
     info["files"]["joint1_speed"] = figures.joint1(
         fig_dir / "joint1-partner-speed.png",
@@ -115,13 +115,13 @@ def make_figures(out: Path, models: dict[str, Path], heldout_seed: int) -> dict:
 
     series = [training]
     for name, model in models.items():
-        if not (name in METHOD_LABELS or name.startswith("sm-4ch+")):
+        if not (name in LABELS or name.startswith("sm-4ch+")):
             continue
         run, r, _ = _autonomous(
             model, scenarios / "pushback-salad1.toml", heldout_seed, runs / f"{name}-pushback.mcap"
         )
         info["runs"][f"{name}-pushback"] = {k: r[k] for k in ("success", "reason", "time_s")}
-        label = METHOD_LABELS.get(name, name)
+        label = LABELS.get(name, name)
         series.append((f"{label}: {'ok' if r['success'] else r['reason']}", run))
     info["files"]["pushback"] = figures.joint1(
         fig_dir / "joint1-pushback.png",

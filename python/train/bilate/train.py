@@ -48,17 +48,12 @@ from torch.utils.data import DistributedSampler
 from tqdm import tqdm
 
 from bilate import __version__
-from bilate.dataset import (
-    METHODS,
-    NORMALIZATIONS,
-    TARGETS,
-    DatasetConfig,
-    Split,
-    TrialSet,
-    load_dataset,
-)
+from bilate.dataset import Split, TrialSet, load_dataset
+from bilate.dataset_config import TARGETS, DatasetConfig
 from bilate.export import LoadedModel, ModelHeader, export_model, load_model
+from bilate.methods import parse_method
 from bilate.models import LstmModel, ModelConfig, ModelConfigError
+from bilate.normalizer import NORMALIZATIONS
 
 DEVICES: tuple[str, ...] = ("auto", "cpu", "cuda")
 """Accepted `TrainConfig.device` values."""
@@ -85,7 +80,7 @@ class TrainConfig:
     """One training run (paper values by default)."""
 
     method: str
-    """"sm-4ch", "ss-4ch" or "sm-wo-force" (input/target, see `bilate.dataset`)."""
+    """"sm-4ch", "ss-4ch" or "sm-wo-force" (input/target, see `bilate.methods`)."""
     target: str = "absolute"
     """"absolute" (paper) or "residual" (DESIGN §5): what the network predicts."""
     epochs: int = 1000
@@ -128,10 +123,7 @@ class TrainConfig:
     `seed` and a normalisation fitted on the training trials (the paper)."""
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise TrainConfigError(
-                f"unknown method {self.method!r} (expected one of {', '.join(METHODS)})"
-            )
+        parse_method(self.method, TrainConfigError)
         if self.target not in TARGETS:
             raise TrainConfigError(
                 f"unknown target {self.target!r} (expected one of {', '.join(TARGETS)})"
