@@ -9,6 +9,8 @@ from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from bilate.repo import repo_root
+
 TRAINED_FOODS = ("salad1", "salad2", "pasta", "orange")
 DRIVES = {"4ch": "teleop-4ch", "possym": "teleop-possym", "shared": "shared-4ch"}
 
@@ -19,7 +21,7 @@ class CollectError(Exception):
 
 def default_scenarios() -> Path:
     """The repository's `scenarios/` folder."""
-    return Path(__file__).resolve().parents[3] / "scenarios"
+    return repo_root() / "scenarios"
 
 
 @dataclass

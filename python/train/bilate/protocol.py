@@ -14,6 +14,8 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from bilate.repo import repo_root
+
 REMEDIES: dict[str, tuple[str, bool]] = {
     "residual": ("residual", False),
     "noise": ("absolute", True),
@@ -33,7 +35,7 @@ class ProtocolError(Exception):
 
 def protocols_dir() -> Path:
     """The repository's `protocols/` folder."""
-    return Path(__file__).resolve().parents[3] / "protocols"
+    return repo_root() / "protocols"
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from bilate import figures
+from bilate.collect import default_scenarios
 from bilate.diagnostics import demo_seed
 from bilate.mcap_trial import Trial, read_trial
 from bilate.methods import LABELS
@@ -81,7 +82,7 @@ def make_figures(out: Path, models: dict[str, Path], heldout_seed: int) -> dict:
     shutil.rmtree(fig_dir, ignore_errors=True)  # redrawn whole on every report
     runs = fig_dir / "runs"
     runs.mkdir(parents=True, exist_ok=True)
-    scenarios = Path(__file__).resolve().parents[3] / "scenarios"
+    scenarios = default_scenarios()
     demos = sorted((out / "demos-4ch").glob("salad1-*.mcap"))
     info: dict = {"files": {}, "runs": {}}
     if not demos:

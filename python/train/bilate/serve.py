@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bilate.repo import repo_root
+
 
 class ServeError(Exception):
     """Bad policy-host input (one line, exit code 2)."""
@@ -56,7 +58,6 @@ class ServeConfig:
 
 HOST_BINARY = "bilate-policy-host"
 """The Rust policy host's executable (crate `policy_host`)."""
-_REPO = Path(__file__).resolve().parents[3]
 
 
 def find_rust_host() -> Path:
@@ -71,15 +72,16 @@ def find_rust_host() -> Path:
                 " and point it at target/debug/bilate-policy-host, or use --host python"
             )
         return path
-    built = [_REPO / "target" / profile / HOST_BINARY for profile in ("debug", "release")]
+    built = [repo_root() / "target" / profile / HOST_BINARY for profile in ("debug", "release")]
     built = [p for p in built if p.is_file() and os.access(p, os.X_OK)]
     if built:
         return max(built, key=lambda p: p.stat().st_mtime)
     on_path = shutil.which(HOST_BINARY)
     if on_path:
         return Path(on_path)
+    target = repo_root() / "target"
     raise ServeError(
-        f"{HOST_BINARY} not found (no $BILATE_POLICY_HOST, no {_REPO / 'target'}/*/{HOST_BINARY},"
+        f"{HOST_BINARY} not found (no $BILATE_POLICY_HOST, no {target}/*/{HOST_BINARY},"
         " none on PATH): run `make policy-host`, or use --host python"
     )
 

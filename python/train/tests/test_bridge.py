@@ -9,7 +9,9 @@ import bilate_sim
 import pytest
 from mcap.reader import make_reader
 
-SCENARIOS = Path(__file__).resolve().parents[3] / "scenarios"
+from bilate.repo import repo_root
+
+SCENARIOS = repo_root() / "scenarios"
 SALAD = str(SCENARIOS / "salad1.toml")
 
 

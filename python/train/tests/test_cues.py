@@ -8,8 +8,9 @@ from pathlib import Path
 import bilate_sim
 
 from bilate.cues import phase_cues
+from bilate.repo import repo_root
 
-SCENARIOS = Path(__file__).resolve().parents[3] / "scenarios"
+SCENARIOS = repo_root() / "scenarios"
 
 
 def test_every_operator_switch_is_measured_and_the_felt_food_shows_before_the_lift(

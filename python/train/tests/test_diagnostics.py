@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from bilate.diagnostics import copy_prediction, open_loop_error
+from bilate.repo import repo_root
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = repo_root()
 
 
 def test_the_copy_predictor_extrapolates_the_slave_and_signs_its_torque_per_method():

@@ -15,8 +15,9 @@ import pytest
 
 from bilate.evaluate import EvalConfig, evaluate
 from bilate.policy import make_policy
+from bilate.repo import repo_root
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = repo_root()
 GOLDEN_DIR = ROOT / "tests/data/golden"
 GOLDEN = json.loads((GOLDEN_DIR / "golden.json").read_text())
 MODEL = GOLDEN_DIR / "model"

@@ -15,9 +15,10 @@ from PIL import Image
 
 from bilate import show_figures
 from bilate.cli import main
+from bilate.repo import repo_root
 from bilate.show import Scene, read_world
 
-SCENARIOS = Path(__file__).resolve().parents[3] / "scenarios"
+SCENARIOS = repo_root() / "scenarios"
 PHASES_4CH = [
     "operator:descend",
     "operator:scoop",
