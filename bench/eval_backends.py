@@ -15,33 +15,40 @@ import time
 from pathlib import Path
 
 from bilate.evaluate import EvalConfig, evaluate
+from bilate.results import EvalResult
 
 
 def main() -> None:
     model = Path(sys.argv[1])
     pairs = int(sys.argv[2]) if len(sys.argv) > 2 else 3
     walls: dict[str, list[float]] = {"native": [], "torch": []}
-    last: dict[str, dict] = {}
+    last: dict[str, EvalResult] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(pairs):
             for backend in ("native", "torch"):
                 out = Path(tmp) / f"{backend}-{k}"
                 t = time.perf_counter()
-                last[backend] = evaluate(EvalConfig(model, out, backend=backend), progress=False)
+                last[backend] = evaluate(
+                    EvalConfig(model, out, backend=backend), progress=False
+                )
                 walls[backend].append(time.perf_counter() - t)
     for backend, w in walls.items():
-        ok = last[backend]["total"]["successes"]
+        ok = last[backend].total.successes
         runs = ", ".join(f"{x:.2f}" for x in w)
-        print(f"{backend:6s} median {statistics.median(w):6.2f} s  ({runs})  successes {ok}/60")
+        print(
+            f"{backend:6s} median {statistics.median(w):6.2f} s  ({runs})  successes {ok}/60"
+        )
     ratio = statistics.median(walls["native"]) / statistics.median(walls["torch"])
     print(f"native / torch wall: {ratio:.2f}")
-    verdicts = {b: [v for r in res["rows"] for v in r["verdicts"]] for b, res in last.items()}
-    same_hash = sum(a["hash"] == b["hash"] for a, b in zip(*verdicts.values(), strict=True))
+    verdicts = {b: [v for r in res.rows for v in r.verdicts] for b, res in last.items()}
+    same_hash = sum(a.hash == b.hash for a, b in zip(*verdicts.values(), strict=True))
     same_verdict = sum(
-        (a["success"], a["reason"]) == (b["success"], b["reason"])
+        (a.success, a.reason) == (b.success, b.reason)
         for a, b in zip(*verdicts.values(), strict=True)
     )
-    print(f"trials with the same trajectory: {same_hash}/60, the same verdict: {same_verdict}/60")
+    print(
+        f"trials with the same trajectory: {same_hash}/60, the same verdict: {same_verdict}/60"
+    )
 
 
 if __name__ == "__main__":

@@ -16,7 +16,6 @@ The learned policies themselves are judged by `bilate.evaluate`.
 
 from __future__ import annotations
 
-from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -24,6 +23,7 @@ import numpy as np
 
 from bilate.mcap_trial import read_trial
 from bilate.methods import REPLAY_LAW, input_dim, input_from_state, residual_base, target_is_slave
+from bilate.results import ConditionResult, Total, TrialResult
 from bilate.timing import STEPS_PER_PERIOD
 
 
@@ -72,19 +72,18 @@ def replay_same(
     import bilate_sim
 
     law = REPLAY_LAW[collection]
-    per_food: dict[str, list[dict]] = {}
+    per_food: dict[str, list[TrialResult]] = {}
     for path in sorted(Path(demos).glob("*.mcap")):
         food, seed = demo_seed(path)
         master = read_trial(path).master
         r = _run(bilate_sim, scenarios / f"{food}.toml", seed, master, law, stride_ms)
-        per_food.setdefault(food, []).append({"demo": path.name, "seed": seed, **r})
-    rows = [_row(food, food, vs) for food, vs in per_food.items()]
+        per_food.setdefault(food, []).append(TrialResult.from_judge(seed, r, demo=path.name))
+    rows = [ConditionResult.of(food, food, vs) for food, vs in per_food.items()]
     return {
         "collection": collection,
         "law": law,
         "stride_ms": stride_ms,
-        "rows": rows,
-        **_total(rows),
+        **_rows(rows),
     }
 
 
@@ -111,14 +110,13 @@ def replay_cross(
                 masters[j] = read_trial(files[j]).master
             s = seed + 100 * i + k
             r = _run(bilate_sim, scenario, s, masters[j], law, STEPS_PER_PERIOD)
-            verdicts.append({"demo": files[j].name, "seed": s, **r})
-        rows.append(_row(group, Path(scenario).stem, verdicts))
+            verdicts.append(TrialResult.from_judge(s, r, demo=files[j].name))
+        rows.append(ConditionResult.of(group, Path(scenario).stem, verdicts))
     return {
         "collection": collection,
         "law": law,
         "stride_ms": STEPS_PER_PERIOD,
-        "rows": rows,
-        **_total(rows),
+        **_rows(rows),
     }
 
 
@@ -182,19 +180,6 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     }
 
 
-def _row(group: str, condition: str, verdicts: list[dict]) -> dict:
-    ok = sum(v["success"] for v in verdicts)
-    return {
-        "group": group,
-        "condition": condition,
-        "successes": ok,
-        "trials": len(verdicts),
-        "reasons": dict(Counter(v["reason"] for v in verdicts if not v["success"])),
-        "verdicts": verdicts,
-    }
-
-
-def _total(rows: list[dict]) -> dict:
-    ok = sum(r["successes"] for r in rows)
-    n = sum(r["trials"] for r in rows)
-    return {"total": {"successes": ok, "trials": n, "rate": ok / n if n else 0.0}}
+def _rows(rows: list[ConditionResult]) -> dict:
+    """The "rows" and "total" of a replay diagnostic's JSON (`bilate.results` records)."""
+    return {"rows": [r.to_json() for r in rows], "total": Total.of(rows).to_json()}

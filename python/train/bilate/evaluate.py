@@ -4,13 +4,12 @@ emulated; the judge's verdicts as JSON and a Markdown table in the paper's shape
 
 from __future__ import annotations
 
-import json
-from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from bilate.collect import default_scenarios
+from bilate.results import ConditionResult, EvalResult, Total, TrialResult
 from bilate.timing import TIMINGS, adapter, periods
 
 BACKENDS: tuple[str, ...] = ("native", "torch")
@@ -122,7 +121,7 @@ def batch_policy(model: Path, backend: str, timing: str) -> Callable[[int], obje
     return lambda n: [adapter(timing, make) for _ in range(n)]
 
 
-def evaluate(config: EvalConfig, progress: bool = True) -> dict:
+def evaluate(config: EvalConfig, progress: bool = True) -> EvalResult:
     """Runs every trial of every condition; writes OUT/results.json and OUT/table.md."""
     import bilate_sim
     from tqdm import tqdm
@@ -143,7 +142,7 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
     # Loaded before anything is shown or run: a model the backend cannot run is one line.
     policies_for = batch_policy(config.model, config.backend, config.timing)
     bar = tqdm(total=len(trials), desc=f"eval {method}", unit="trial", disable=not progress)
-    verdicts: list[list[dict]] = [[] for _ in conditions]
+    verdicts: list[list[TrialResult]] = [[] for _ in conditions]
     period_s, latency_s = periods(config.timing)
     for start in range(0, len(trials), config.batch):
         chunk = trials[start : start + config.batch]
@@ -157,57 +156,40 @@ def evaluate(config: EvalConfig, progress: bool = True) -> dict:
             latency_s=latency_s,
         )
         for (i, _, seed), r in zip(chunk, results, strict=True):
-            verdicts[i].append({"seed": seed, **r})
+            verdicts[i].append(TrialResult.from_judge(seed, r))
         bar.update(len(chunk))
     bar.close()
-    rows = []
-    for (group, path), vs in zip(conditions, verdicts, strict=True):
-        ok = sum(v["success"] for v in vs)
-        rows.append(
-            {
-                "group": group,
-                "condition": path.stem,
-                "successes": ok,
-                "trials": len(vs),
-                "reasons": dict(Counter(v["reason"] for v in vs if not v["success"])),
-                "verdicts": vs,
-            }
-        )
-    total_ok = sum(r["successes"] for r in rows)
-    total = sum(r["trials"] for r in rows)
-    results = {
-        "model": str(config.model),
-        "method": method,
-        "conditions": config.conditions,
-        "trials_per_condition": config.trials,
-        "seed": config.seed,
-        "backend": config.backend,
-        "timing": config.timing,
-        "rows": rows,
-        "total": {
-            "successes": total_ok,
-            "trials": total,
-            "rate": total_ok / total if total else 0.0,
-        },
-    }
+    rows = [
+        ConditionResult.of(group, path.stem, vs)
+        for (group, path), vs in zip(conditions, verdicts, strict=True)
+    ]
+    results = EvalResult(
+        model=str(config.model),
+        method=method,
+        conditions=config.conditions,
+        trials_per_condition=config.trials,
+        seed=config.seed,
+        backend=config.backend,
+        timing=config.timing,
+        rows=rows,
+        total=Total.of(rows),
+    )
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
+    results.write(out / "results.json")
     (out / "table.md").write_text(markdown_table(results))
     return results
 
 
-def markdown_table(results: dict) -> str:
+def markdown_table(results: EvalResult) -> str:
     """Table III's shape: conditions as rows, `rate (k/n)`, totals, failure reasons."""
-    m = results["method"]
-    lines = [f"| Condition | Object | {m} | failures |", "|---|---|---|---|"]
-    for r in results["rows"]:
-        rate = 100.0 * r["successes"] / r["trials"]
-        why = ", ".join(f"{k} {v}" for k, v in sorted(r["reasons"].items())) or "—"
+    lines = [f"| Condition | Object | {results.method} | failures |", "|---|---|---|---|"]
+    for r in results.rows:
+        rate = 100.0 * r.successes / r.trials
+        why = ", ".join(f"{k} {v}" for k, v in sorted(r.reasons.items())) or "—"
         lines.append(
-            f"| {r['group']} | {r['condition']} | {rate:.0f} ({r['successes']}/"
-            f"{r['trials']}) | {why} |"
+            f"| {r.group} | {r.condition} | {rate:.0f} ({r.successes}/{r.trials}) | {why} |"
         )
-    t = results["total"]
-    lines.append(f"| **Total** | | **{100 * t['rate']:.1f} ({t['successes']}/{t['trials']})** | |")
+    t = results.total
+    lines.append(f"| **Total** | | **{100 * t.rate:.1f} ({t.successes}/{t.trials})** | |")
     return "\n".join(lines) + "\n"

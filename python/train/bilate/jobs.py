@@ -162,7 +162,7 @@ def run_job(job: Job) -> dict:
             ),
             progress=False,
         )
-        return {"total": r["total"]}
+        return {"total": r.total.to_json()}
     from bilate import diagnostics
 
     if job.kind == "replay-same":

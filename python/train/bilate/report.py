@@ -13,6 +13,7 @@ from pathlib import Path
 
 from bilate.methods import DATA_FOR, LABELS
 from bilate.paper import METHOD_ORDER, TABLE_III, paper_total
+from bilate.results import ConditionResult, EvalResult
 
 REPLAY_VALID = 0.9
 """A same-partner replay rate at or above this validates the pipeline (issue 7: ≈ 100 %)."""
@@ -22,24 +23,24 @@ def _load(path: Path) -> dict:
     return json.loads(path.read_text())
 
 
-def _compact(rows: list[dict]) -> list[dict]:
+def _compact(rows: list[ConditionResult]) -> list[dict]:
     """Rows without per-trial bulk: condition, k/n, reasons, [seed, verdict] pairs."""
     return [
         {
-            "group": r["group"],
-            "condition": r["condition"],
-            "successes": r["successes"],
-            "trials": r["trials"],
-            "reasons": r["reasons"],
-            "verdicts": [[v["seed"], "ok" if v["success"] else v["reason"]] for v in r["verdicts"]],
-            "failure_times_s": [round(v["time_s"], 3) for v in r["verdicts"] if not v["success"]],
+            "group": r.group,
+            "condition": r.condition,
+            "successes": r.successes,
+            "trials": r.trials,
+            "reasons": r.reasons,
+            "verdicts": [[v.seed, "ok" if v.success else v.reason] for v in r.verdicts],
+            "failure_times_s": [round(v.time_s, 3) for v in r.verdicts if not v.success],
         }
         for r in rows
     ]
 
 
-def _table(results: dict) -> dict:
-    return {"rows": _compact(results["rows"]), "total": results["total"]}
+def _table(results: EvalResult) -> dict:
+    return {"rows": _compact(results.rows), "total": results.total.to_json()}
 
 
 def _cell(row: dict) -> str:
@@ -68,12 +69,12 @@ def collect_results(out: Path, protocol, record: dict, specs, summaries: dict) -
         for label in ("paper", "heldout", "paper-interp", "paper-interleaved"):
             path = out / "eval" / f"{spec.name}-{label}" / "results.json"
             if path.exists():
-                tables.setdefault(label, {})[spec.name] = _table(_load(path))
+                tables.setdefault(label, {})[spec.name] = _table(EvalResult.load(path))
     diag = {}
     for path in sorted((out / "diagnostics").glob("replay-*.json")):
         d = _load(path)
         diag[path.stem] = {k: d[k] for k in ("collection", "law", "stride_ms", "total")} | {
-            "rows": _compact(d["rows"])
+            "rows": _compact([ConditionResult.from_json(r) for r in d["rows"]])
         }
     models = {}
     for spec in specs:

@@ -13,6 +13,7 @@ import pytest
 
 from bilate.collect import CollectConfig, collect
 from bilate.evaluate import EvalConfig, EvalError, evaluate
+from bilate.results import EvalResult
 from bilate.train import TrainConfig, train
 
 
@@ -32,29 +33,30 @@ def tiny_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_eval_runs_the_paper_conditions_and_writes_60_verdicts(tiny_model: Path, tmp_path: Path):
     res = evaluate(EvalConfig(model=tiny_model, out=tmp_path / "a"), progress=False)
-    assert len(res["rows"]) == 12
-    assert sum(len(r["verdicts"]) for r in res["rows"]) == 60
-    assert res["total"]["trials"] == 60
-    for r in res["rows"]:
-        assert r["successes"] + sum(r["reasons"].values()) == r["trials"]
+    assert len(res.rows) == 12
+    assert sum(len(r.verdicts) for r in res.rows) == 60
+    assert res.total.trials == 60
+    for r in res.rows:
+        assert r.successes + sum(r.reasons.values()) == r.trials
     table = (tmp_path / "a" / "table.md").read_text().splitlines()
     assert len(table) == 2 + 12 + 1 and "Total" in table[-1]
     saved = json.loads((tmp_path / "a" / "results.json").read_text())
     assert saved["method"] == "sm-4ch"
+    assert EvalResult.from_json(saved) == res, "results.json reads back as it was written"
     again = evaluate(
         EvalConfig(model=tiny_model, out=tmp_path / "b", conditions="paper", trials=1),
         progress=False,
     )
-    first = [r["verdicts"][0]["hash"] for r in res["rows"]]
-    assert [r["verdicts"][0]["hash"] for r in again["rows"]] == first, "same seed, same runs"
+    first = [r.verdicts[0].hash for r in res.rows]
+    assert [r.verdicts[0].hash for r in again.rows] == first, "same seed, same runs"
 
 
 def test_eval_verdicts_do_not_depend_on_the_batch(tiny_model: Path, tmp_path: Path):
     """60 trials in one batched call, or in batches of 7 (the last one 4): the same runs."""
     whole = evaluate(EvalConfig(model=tiny_model, out=tmp_path / "a", batch=60), progress=False)
     split = evaluate(EvalConfig(model=tiny_model, out=tmp_path / "b", batch=7), progress=False)
-    assert [v for r in split["rows"] for v in r["verdicts"]] == [
-        v for r in whole["rows"] for v in r["verdicts"]
+    assert [v for r in split.rows for v in r.verdicts] == [
+        v for r in whole.rows for v in r.verdicts
     ]
     with pytest.raises(EvalError, match="batch must be at least 1"):
         EvalConfig(model=tiny_model, out=tmp_path, batch=0)
@@ -100,7 +102,7 @@ def test_the_torch_backend_is_an_option_and_says_so(tiny_model: Path, tmp_path: 
         EvalConfig(model=tiny_model, out=tmp_path / "t", trials=1, backend="torch"),
         progress=False,
     )
-    assert res["backend"] == "torch" and res["total"]["trials"] == 12
+    assert res.backend == "torch" and res.total.trials == 12
     assert EvalConfig(model=tiny_model, out=tmp_path).backend == "native", "the default"
     with pytest.raises(EvalError, match="unknown backend 'onnx'"):
         EvalConfig(model=tiny_model, out=tmp_path, backend="onnx")

@@ -66,8 +66,8 @@ def test_eval_of_the_golden_model_gives_the_golden_verdicts_for_any_batch(tmp_pa
         out = tmp_path / f"b{batch}"
         config = EvalConfig(MODEL, out, conditions=conditions, trials=2, seed=1, batch=batch)
         res = evaluate(config, progress=False)
-        assert res["backend"] == "native"
-        runs.append([v for r in res["rows"] for v in r["verdicts"]])
+        assert res.backend == "native"
+        runs.append([v for r in res.rows for v in r.verdicts])
     assert runs[0] == runs[1]
-    first = [v["hash"] for v in runs[0][:2]]
+    first = [v.hash for v in runs[0][:2]]
     assert first == [c["hash"] for c in cases if c["scenario"] == names[0]]
