@@ -16,17 +16,15 @@ The learned policies themselves are judged by `bilate.evaluate`.
 
 from __future__ import annotations
 
-from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from bilate.dataset import read_trial
+from bilate.mcap_trial import read_trial
+from bilate.methods import REPLAY_LAW, input_dim, input_from_state, residual_base, target_is_slave
+from bilate.results import ConditionResult, Total, TrialResult
 from bilate.timing import STEPS_PER_PERIOD
-
-LAWS = {"4ch": "sm-4ch", "possym": "sm-wo-force"}
-"""Collection method → the autonomous law its recorded master is replayed under."""
 
 
 class MasterReplay:
@@ -55,7 +53,7 @@ def demo_seed(path: Path) -> tuple[str, int]:
 def _run(
     bilate_sim, scenario: Path, seed: int, master: np.ndarray, law: str, stride_ms: int
 ) -> dict:
-    dims = 6 if law == "sm-wo-force" else 9
+    dims = input_dim(law)
     return bilate_sim.run_trial(
         str(scenario),
         "autonomous",
@@ -73,20 +71,19 @@ def replay_same(
     """Diagnostic 1 over every demonstration of `demos`: successes per food."""
     import bilate_sim
 
-    law = LAWS[collection]
-    per_food: dict[str, list[dict]] = {}
+    law = REPLAY_LAW[collection]
+    per_food: dict[str, list[TrialResult]] = {}
     for path in sorted(Path(demos).glob("*.mcap")):
         food, seed = demo_seed(path)
         master = read_trial(path).master
         r = _run(bilate_sim, scenarios / f"{food}.toml", seed, master, law, stride_ms)
-        per_food.setdefault(food, []).append({"demo": path.name, "seed": seed, **r})
-    rows = [_row(food, food, vs) for food, vs in per_food.items()]
+        per_food.setdefault(food, []).append(TrialResult.from_judge(seed, r, demo=path.name))
+    rows = [ConditionResult.of(food, food, vs) for food, vs in per_food.items()]
     return {
         "collection": collection,
         "law": law,
         "stride_ms": stride_ms,
-        "rows": rows,
-        **_total(rows),
+        **_rows(rows),
     }
 
 
@@ -101,7 +98,7 @@ def replay_cross(
     as `bilate.evaluate`) replays demonstration (trials i + k) mod n of `demos`."""
     import bilate_sim
 
-    law = LAWS[collection]
+    law = REPLAY_LAW[collection]
     files = sorted(Path(demos).glob("*.mcap"))
     masters: dict[int, np.ndarray] = {}
     rows = []
@@ -113,14 +110,13 @@ def replay_cross(
                 masters[j] = read_trial(files[j]).master
             s = seed + 100 * i + k
             r = _run(bilate_sim, scenario, s, masters[j], law, STEPS_PER_PERIOD)
-            verdicts.append({"demo": files[j].name, "seed": s, **r})
-        rows.append(_row(group, Path(scenario).stem, verdicts))
+            verdicts.append(TrialResult.from_judge(s, r, demo=files[j].name))
+        rows.append(ConditionResult.of(group, Path(scenario).stem, verdicts))
     return {
         "collection": collection,
         "law": law,
         "stride_ms": STEPS_PER_PERIOD,
-        "rows": rows,
-        **_total(rows),
+        **_rows(rows),
     }
 
 
@@ -128,8 +124,6 @@ def copy_prediction(method: str, slave: np.ndarray, horizon_s: float = 0.02) -> 
     """The predictor that has learned nothing: "copy the slave", extrapolated by its own
     velocity over the horizon — (θs + horizon·θ̇s, θ̇s, ∓τs) as `residual_base` signs τ
     (SM: -τs, the master's reaction under 4ch; SS: τs) — on slave states [..., 9]."""
-    from bilate.dataset import input_from_state, residual_base
-
     x = input_from_state(method, slave)
     pred = residual_base(method, x).astype(np.float64)
     pred[..., 0:3] += horizon_s * x[..., 3:6]
@@ -146,9 +140,10 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     import json
 
     from bilate.cues import phase_cues
-    from bilate.dataset import DatasetConfig, split_trials
+    from bilate.dataset_config import DatasetConfig
     from bilate.export import read_header
     from bilate.policy import make_policy
+    from bilate.sequencing import split_trials
 
     policy = make_policy(model, "native")  # the same figures on every machine
     dims = read_header(model).config.output_dim
@@ -157,11 +152,10 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     names = sorted(p.name for p in Path(demos).glob("*.mcap"))
     val = split_trials(names, DatasetConfig(**config))
     files = sorted(Path(demos).glob("*.mcap"), key=lambda p: (p.name not in val, p.name))
-    target_is_slave = policy.method == "ss-4ch"
     errs, copy_errs = [], []
     for path in files[:limit]:
         trial = read_trial(path)
-        target = trial.slave if target_is_slave else trial.master
+        target = trial.slave if target_is_slave(policy.method) else trial.master
         policy.reset()
         n = (trial.n_samples - 1) // STEPS_PER_PERIOD
         pred = np.array([policy.act(trial.slave[STEPS_PER_PERIOD * k]) for k in range(n)])
@@ -186,19 +180,6 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     }
 
 
-def _row(group: str, condition: str, verdicts: list[dict]) -> dict:
-    ok = sum(v["success"] for v in verdicts)
-    return {
-        "group": group,
-        "condition": condition,
-        "successes": ok,
-        "trials": len(verdicts),
-        "reasons": dict(Counter(v["reason"] for v in verdicts if not v["success"])),
-        "verdicts": verdicts,
-    }
-
-
-def _total(rows: list[dict]) -> dict:
-    ok = sum(r["successes"] for r in rows)
-    n = sum(r["trials"] for r in rows)
-    return {"total": {"successes": ok, "trials": n, "rate": ok / n if n else 0.0}}
+def _rows(rows: list[ConditionResult]) -> dict:
+    """The "rows" and "total" of a replay diagnostic's JSON (`bilate.results` records)."""
+    return {"rows": [r.to_json() for r in rows], "total": Total.of(rows).to_json()}

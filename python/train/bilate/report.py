@@ -11,7 +11,9 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from bilate.paper import METHOD_LABELS, METHOD_ORDER, TABLE_III, paper_total
+from bilate.methods import DATA_FOR, LABELS
+from bilate.paper import METHOD_ORDER, TABLE_III, paper_total
+from bilate.results import ConditionResult, EvalResult
 
 REPLAY_VALID = 0.9
 """A same-partner replay rate at or above this validates the pipeline (issue 7: ≈ 100 %)."""
@@ -21,24 +23,24 @@ def _load(path: Path) -> dict:
     return json.loads(path.read_text())
 
 
-def _compact(rows: list[dict]) -> list[dict]:
+def _compact(rows: list[ConditionResult]) -> list[dict]:
     """Rows without per-trial bulk: condition, k/n, reasons, [seed, verdict] pairs."""
     return [
         {
-            "group": r["group"],
-            "condition": r["condition"],
-            "successes": r["successes"],
-            "trials": r["trials"],
-            "reasons": r["reasons"],
-            "verdicts": [[v["seed"], "ok" if v["success"] else v["reason"]] for v in r["verdicts"]],
-            "failure_times_s": [round(v["time_s"], 3) for v in r["verdicts"] if not v["success"]],
+            "group": r.group,
+            "condition": r.condition,
+            "successes": r.successes,
+            "trials": r.trials,
+            "reasons": r.reasons,
+            "verdicts": [[v.seed, "ok" if v.success else v.reason] for v in r.verdicts],
+            "failure_times_s": [round(v.time_s, 3) for v in r.verdicts if not v.success],
         }
         for r in rows
     ]
 
 
-def _table(results: dict) -> dict:
-    return {"rows": _compact(results["rows"]), "total": results["total"]}
+def _table(results: EvalResult) -> dict:
+    return {"rows": _compact(results.rows), "total": results.total.to_json()}
 
 
 def _cell(row: dict) -> str:
@@ -67,12 +69,12 @@ def collect_results(out: Path, protocol, record: dict, specs, summaries: dict) -
         for label in ("paper", "heldout", "paper-interp", "paper-interleaved"):
             path = out / "eval" / f"{spec.name}-{label}" / "results.json"
             if path.exists():
-                tables.setdefault(label, {})[spec.name] = _table(_load(path))
+                tables.setdefault(label, {})[spec.name] = _table(EvalResult.load(path))
     diag = {}
     for path in sorted((out / "diagnostics").glob("replay-*.json")):
         d = _load(path)
         diag[path.stem] = {k: d[k] for k in ("collection", "law", "stride_ms", "total")} | {
-            "rows": _compact(d["rows"])
+            "rows": _compact([ConditionResult.from_json(r) for r in d["rows"]])
         }
     models = {}
     for spec in specs:
@@ -130,11 +132,7 @@ def findings(results: dict) -> dict:
 def _paper_table(results: dict) -> list[str]:
     paper = results["tables"].get("paper", {})
     methods = [m for m in METHOD_ORDER if m in paper]
-    head = (
-        "| Condition | Object | "
-        + " | ".join(f"{METHOD_LABELS[m]} | paper" for m in methods)
-        + " |"
-    )
+    head = "| Condition | Object | " + " | ".join(f"{LABELS[m]} | paper" for m in methods) + " |"
     lines = [head, "|---|---|" + "---|---|" * len(methods)]
     if not methods:
         return lines
@@ -238,7 +236,7 @@ def render(results: dict, fig: dict) -> str:
             rows = tables["paper"][m]["rows"]
             times = sorted(t for r in rows for t in r["failure_times_s"])
             med = f"; median time of failure {times[len(times) // 2]:.2f} s" if times else ""
-            lines.append(f"- {METHOD_LABELS[m]}: {_reason_text(_reasons(rows))}{med}")
+            lines.append(f"- {LABELS[m]}: {_reason_text(_reasons(rows))}{med}")
     lines += _diagnostics_text(results)
     lines += _beyond_text(results)
     lines += _demos_text(results)
@@ -264,7 +262,7 @@ def diagnose(results: dict, name: str) -> dict:
     model = results["models"][name]
     paper = tables["paper"][name]
     rate = paper["total"]["rate"]
-    collection = "possym" if model["method"] == "sm-wo-force" else "4ch"
+    collection = DATA_FOR[model["method"]]
     cross = results["diagnostics"].get(f"replay-cross-{collection}")
     cross_rate = cross["total"]["rate"] if cross else None
     d: dict = {"rate": rate, "replay_cross_rate": cross_rate}
@@ -393,7 +391,7 @@ def _diagnostics_text(results: dict) -> list[str]:
             "| Condition | "
             + " | ".join(header)
             + " | "
-            + " | ".join(METHOD_LABELS[m] for m in names)
+            + " | ".join(LABELS[m] for m in names)
             + " |",
             "|---|" + "---|" * (len(header) + len(names)),
         ]

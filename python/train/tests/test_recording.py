@@ -21,9 +21,10 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from bilate.dataset import read_trial
 from bilate.recording import MessageDecoder, to_dict
+from bilate.repo import repo_root
 from bilate.show import _read
 
-DATA = Path(__file__).resolve().parents[3] / "tests" / "data" / "recording"
+DATA = repo_root() / "tests" / "data" / "recording"
 PROTOBUF_FILE = DATA / "protobuf-40ms.mcap"
 JSON_FILE = DATA / "legacy-json-40ms.mcap"
 COUNTS = {
