@@ -78,28 +78,44 @@ class ModelSpec:
     data: str = ""
     """The demonstration set (folder demos-DATA): DATA_FOR[method] unless a remedy adds."""
     epochs: int | None = None
-    """Epochs when not the protocol's (dagger rounds: fewer, over more data)."""
+    """Epochs when not the protocol's (dagger rounds: `dagger_epochs`)."""
+    patience: int | None = None
+    """Validation stopping when not the protocol's (dagger rounds: `dagger_patience`)."""
+    init: str | None = None
+    """The model (a name of this experiment) whose weights and normalisation training starts
+    from; None: fresh weights."""
 
 
 def model_specs(p: Protocol) -> list[ModelSpec]:
     """The paper's three models, then each remedy of the protocol for each method. The
-    dagger remedy (SM-4CH only) gives one model per round r = 1..dagger_rounds, trained on
-    the 4ch demonstrations plus the shared-control trials of rounds 1..r, for the same
-    number of optimiser steps as the others (epochs / (r + 1), the data being r + 1 times
-    as large)."""
+    dagger remedy (SM-4CH only) gives one model per round r = 1..len(dagger_betas): round r
+    fine-tunes round r - 1's model (round 0: the paper's SM-4CH) for `dagger_epochs` on the
+    4ch demonstrations plus the shared-control trials of rounds 1..r."""
     specs = [ModelSpec(m, m, None, "absolute", 0.0, DATA_FOR[m]) for m in METHODS]
-    for remedy in p.train.remedies:
+    t = p.train
+    for remedy in t.remedies:
         target, noisy = REMEDIES[remedy]
         if remedy == "dagger":
-            for r in range(1, p.train.dagger_rounds + 1):
-                epochs = max(1, round(p.train.epochs / (r + 1)))
+            previous = "sm-4ch"
+            for r in range(1, len(t.dagger_betas) + 1):
                 name = f"sm-4ch+dagger{r}"
                 specs.append(
-                    ModelSpec(name, "sm-4ch", remedy, target, 0.0, f"4ch+dagger{r}", epochs)
+                    ModelSpec(
+                        name,
+                        "sm-4ch",
+                        remedy,
+                        target,
+                        0.0,
+                        f"4ch+dagger{r}",
+                        epochs=t.dagger_epochs,
+                        patience=t.dagger_patience,
+                        init=previous,
+                    )
                 )
+                previous = name
             continue
         for m in METHODS:
-            noise = p.train.input_noise if noisy else 0.0
+            noise = t.input_noise if noisy else 0.0
             specs.append(ModelSpec(f"{m}+{remedy}", m, remedy, target, noise, DATA_FOR[m]))
     return specs
 
@@ -205,9 +221,12 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
     paper = conditions(p.eval, scenarios)
     heldout = conditions(p.heldout, scenarios) if p.heldout else []
     if "dagger" in p.train.remedies:
-        previous = "sm-4ch+residual"
+        # DAgger (issue 14): round r's collection runs round r - 1's model with the operator
+        # (share dagger_betas[r - 1]) and keeps every attempt; the merge is the demonstrations
+        # plus rounds 1..r.
+        previous = "sm-4ch"
         sources = [str(out / "demos-4ch")]
-        for r in range(1, p.train.dagger_rounds + 1):
+        for r, beta in enumerate(p.train.dagger_betas, start=1):
             jobs.append(
                 Job(
                     f"collect-dagger{r}",
@@ -216,9 +235,10 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                     {
                         "method": "shared",
                         "model": str(out / "models" / previous),
-                        "beta": p.train.dagger_beta,
-                        "trials_per_food": p.collect.trials_per_food,
-                        "max_attempts_per_food": p.collect.max_attempts_per_food,
+                        "beta": beta,
+                        "trials_per_food": p.train.dagger_trials_per_food,
+                        "max_attempts_per_food": p.train.dagger_trials_per_food,
+                        "keep_failures": True,
                         "seed": p.collect.seed + DAGGER_SEED_OFFSET * r,
                         "scenarios": sc,
                     },
@@ -252,15 +272,16 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                     "target": spec.target,
                     "input_noise": spec.input_noise,
                     "epochs": spec.epochs or p.train.epochs,
-                    "patience": p.train.patience,
+                    "patience": p.train.patience if spec.patience is None else spec.patience,
                     "lr": p.train.lr,
                     "seed": p.train.seed,
                     "val_fraction": p.train.val_fraction,
                     "data": str(out / f"demos-{spec.data}"),
+                    "init": str(out / "models" / spec.init) if spec.init else "",
                 },
-                after=(data,),
-                # The dagger chain (residual model, then each round) is the longest path.
-                priority=0 if spec.name == "sm-4ch+residual" or spec.remedy == "dagger" else 1,
+                after=(data, *((f"train-{spec.init}",) if spec.init else ())),
+                # The dagger chain (the paper's SM-4CH, then each round) is the longest path.
+                priority=0 if spec.name == "sm-4ch" or spec.remedy == "dagger" else 1,
             )
         )
         # The native backend: verdicts that do not depend on the CPU (bilate.policy).

@@ -102,12 +102,13 @@ def run_job(job: Job) -> dict:
                 scenarios=Path(a["scenarios"]),
                 model=Path(a["model"]) if a.get("model") else None,
                 beta=a.get("beta", 0.5),
+                keep_failures=a.get("keep_failures", False),
             ),
             progress=False,
         )
         return {k: s[k] for k in ("kept", "discarded", "success_rate")} | {
             "foods": {
-                f: {k: v[k] for k in ("kept", "discarded", "reasons")}
+                f: {k: v[k] for k in ("kept", "discarded", "failed", "reasons")}
                 for f, v in s["foods"].items()
             }
         }
@@ -133,6 +134,7 @@ def run_job(job: Job) -> dict:
             seed=a["seed"],
             val_fraction=a["val_fraction"],
             input_noise=a["input_noise"],
+            init=a.get("init", ""),
             device="cpu",
             threads=1,
         )

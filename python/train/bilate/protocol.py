@@ -18,12 +18,15 @@ REMEDIES: dict[str, tuple[str, bool]] = {
     "residual": ("residual", False),
     "noise": ("absolute", True),
     "residual-noise": ("residual", True),
-    "dagger": ("residual", False),
+    "dagger": ("absolute", False),
 }
 """Remedy name → (training target, input noise on): departures from the paper (DESIGN §5).
-"dagger" (SM-4CH only) retrains the residual model on the demonstrations plus shared-control
-trials in which the previous round's model drives the slave together with the operator
-(`TrainSpec.dagger_beta`, `TrainSpec.dagger_rounds`).
+"dagger" (SM-4CH only) is DAgger with the simulated operator as the expert (issue 14): round
+r collects shared-control trials in which round r - 1's model (round 0: the paper's SM-4CH)
+drives the slave together with the operator, whose share of the command is
+`TrainSpec.dagger_betas[r - 1]`; every attempt is kept, the operator's master labelling every
+state the policy leads into; round r's model fine-tunes round r - 1's on the demonstrations
+plus all rounds so far.
 """
 
 
@@ -68,11 +71,15 @@ class TrainSpec:
     """Beyond-paper variants trained beside each paper model (keys of `REMEDIES`)."""
     input_noise: float = 0.05
     """Input-noise standard deviation of the noise remedies (normalised units)."""
-    dagger_beta: float = 0.5
-    """The operator's share of the slave's command in the dagger remedy's collection."""
-    dagger_rounds: int = 2
-    """Rounds of the dagger remedy: round r collects with round r - 1's model (round 0 is the
-    residual remedy's), then trains on everything collected so far."""
+    dagger_betas: tuple[float, ...] = (0.8, 0.6, 0.4, 0.2, 0.0)
+    """The dagger remedy's rounds, as the operator's share of the slave's command in each
+    round's collection (1: the operator alone; 0: the previous round's model alone)."""
+    dagger_trials_per_food: int = 5
+    """Shared-control trials per trained food in each dagger round (every attempt kept)."""
+    dagger_epochs: int = 30
+    """Epochs of each dagger round's fine-tuning (from the previous round's weights)."""
+    dagger_patience: int = 8
+    """Validation stopping of each dagger round's fine-tuning (0: off)."""
 
 
 @dataclass(frozen=True)
@@ -125,7 +132,7 @@ def _table(cls: type, data: Any, where: str) -> Any:
         if key not in names:
             raise ProtocolError(f"{where}: unknown key '{key}'")
     values = dict(data)
-    for key in ("remedies", "conditions"):
+    for key in ("remedies", "conditions", "dagger_betas"):
         if isinstance(values.get(key), list):
             values[key] = tuple(values[key])
     try:
@@ -156,11 +163,17 @@ def _check(p: Protocol, where: str) -> None:
             raise ProtocolError(
                 f"{where}: unknown remedy '{r}' (expected one of {', '.join(REMEDIES)})"
             )
-    if "dagger" in p.train.remedies and "residual" not in p.train.remedies:
-        raise ProtocolError(f"{where}: the dagger remedy builds on the residual one; list both")
-    positive("train.dagger_rounds", p.train.dagger_rounds)
-    if not 0.0 <= p.train.dagger_beta <= 1.0:
-        raise ProtocolError(f"{where}: train.dagger_beta must be in [0, 1]")
+    positive("train.dagger_trials_per_food", p.train.dagger_trials_per_food)
+    positive("train.dagger_epochs", p.train.dagger_epochs)
+    dp = p.train.dagger_patience
+    if isinstance(dp, bool) or not isinstance(dp, int) or dp < 0:
+        raise ProtocolError(f"{where}: train.dagger_patience must be an integer >= 0")
+    betas = p.train.dagger_betas
+    if not isinstance(betas, tuple) or not betas:
+        raise ProtocolError(f"{where}: train.dagger_betas must be a non-empty list")
+    for b in betas:
+        if isinstance(b, bool) or not isinstance(b, int | float) or not 0.0 <= b <= 1.0:
+            raise ProtocolError(f"{where}: train.dagger_betas must be numbers in [0, 1], got {b!r}")
     for name, spec in (("eval", p.eval), ("heldout", p.heldout)):
         if spec is None:
             continue

@@ -435,11 +435,12 @@ def _beyond_text(results: dict) -> list[str]:
         "Remedies for closed-loop drift, each trained like the paper's model with one change: "
         "`+residual` predicts the normalised master-minus-slave residual (DESIGN §5); `+noise` "
         "adds Gaussian noise to the normalised inputs while training; `+residual-noise` both; "
-        "`+daggerR` (SM-4CH) is round R of DAgger-style relabelling: the residual model "
-        "retrained on the demonstrations plus shared-control trials in which the previous "
-        "round's model moves the slave together with the simulated operator, whose master "
-        "answers the states the policy leads into. Autoregressive training is not "
-        "implemented.",
+        "`+daggerR` (SM-4CH) is round R of DAgger with the simulated operator as the expert: "
+        "round R - 1's model (round 0: the paper's SM-4CH) moves the slave together with the "
+        "operator, whose share of the command falls round by round "
+        f"({_betas_text(results)}); every attempt is kept, the operator's master labelling "
+        "every state the policy leads into, and round R fine-tunes round R - 1's model on the "
+        "demonstrations plus all rounds so far. Autoregressive training is not implemented.",
         "",
         *_models_table(t.get("paper", {}), names),
     ]
@@ -473,6 +474,11 @@ def _beyond_text(results: dict) -> list[str]:
     return out
 
 
+def _betas_text(results: dict) -> str:
+    betas = results["protocol"]["protocol"]["train"].get("dagger_betas", ())
+    return "operator share " + " → ".join(f"{b:g}" for b in betas) if betas else "see protocol"
+
+
 def _demos_text(results: dict) -> list[str]:
     out = ["", "## Demonstrations", ""]
     for c, s in results["demonstrations"].items():
@@ -483,9 +489,15 @@ def _demos_text(results: dict) -> list[str]:
             + (f" ({_reason_text(Counter(v['reasons']))})" if v["reasons"] else "")
             for f, v in s["foods"].items()
         )
-        label = f"shared control, {c}" if c.startswith("dagger") else c
+        if c.startswith("dagger"):
+            failed = sum(v.get("failed", 0) for v in s["foods"].values())
+            out.append(
+                f"- shared control, {c}: {s['kept']} trials, every attempt kept "
+                f"({s['kept'] - failed} served, {_pct(s['success_rate'])}): {foods}."
+            )
+            continue
         out.append(
-            f"- {label}: {s['kept']} kept of {s['kept'] + s['discarded']} "
+            f"- {c}: {s['kept']} kept of {s['kept'] + s['discarded']} "
             f"(success {_pct(s['success_rate'])}): {foods}."
         )
     return out

@@ -23,7 +23,9 @@ max_attempts_per_food = 30
 [train]
 epochs = 1
 remedies = ["residual", "dagger"]
-dagger_rounds = 1
+dagger_betas = [0.5]
+dagger_trials_per_food = 1
+dagger_epochs = 1
 [eval]
 conditions = ["salad1", "plate-high-pingpong"]
 trials = 1
@@ -72,7 +74,12 @@ def test_outputs_have_the_papers_shape(mini) -> None:
     dagger = results["demonstrations"]["dagger1"]
     merged = sorted(p.name for p in (out / "demos-4ch+dagger1").glob("*.mcap"))
     assert len(merged) == results["demonstrations"]["4ch"]["kept"] + dagger["kept"]
-    assert results["models"]["sm-4ch+dagger1"]["target"] == "residual"
+    # Every attempt is kept (one per food), served or not; the model fine-tunes SM-4CH.
+    assert dagger["kept"] == 4 and dagger["discarded"] == 0
+    assert dagger["success_rate"] * 4 == 4 - sum(f["failed"] for f in dagger["foods"].values())
+    assert results["models"]["sm-4ch+dagger1"]["target"] == "absolute"
+    config = json.loads((out / "models" / "sm-4ch+dagger1" / "train_config.json").read_text())
+    assert Path(config["train"]["init"]) == out.resolve() / "models" / "sm-4ch"
     for table in paper.values():
         assert [r["condition"] for r in table["rows"]] == ["salad1", "plate-high-pingpong"]
         assert table["total"]["trials"] == 2
@@ -138,7 +145,8 @@ def test_another_protocol_into_the_same_folder_is_refused(mini, tmp_path, capsys
     [
         (lambda s: s.replace("epochs = 1", "epochs = 1\nepoch = 3"), "unknown key 'epoch'"),
         (lambda s: s.replace('"residual", "dagger"', '"magic"'), "unknown remedy"),
-        (lambda s: s.replace('"residual", "dagger"', '"dagger"'), "builds on the residual"),
+        (lambda s: s.replace("[0.5]", "[1.5]"), "dagger_betas must be numbers in [0, 1]"),
+        (lambda s: s.replace("[0.5]", "[]"), "dagger_betas must be a non-empty list"),
         (lambda s: s.replace('"salad1", "plate', '"nofood", "plate'), "nofood"),
         (lambda s: s.replace("[eval]", "[evaluate]"), "unknown key 'evaluate'"),
     ],
