@@ -467,7 +467,8 @@ def _beyond_text(results: dict) -> list[str]:
         out += [
             "",
             "Held-out conditions of our own (faster and slower partners, push-backs, a 50 % "
-            "heavier orange, plates 3 cm higher):",
+            "heavier orange, plates 3 cm higher, a soft new food, a slave with other "
+            "parameters than identified; docs/experiment.md):",
             "",
             *_models_table(t["heldout"], names),
         ]
