@@ -8,8 +8,7 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use bilateral::{CommandFrame, StateFrame};
-use daemon::ipc::{PolicyClient, PolicyClientError};
+use ipc::{CommandFrame, PolicyClient, PolicyClientError, StateFrame};
 use serde::Serialize;
 
 use crate::backend::{self, Backend, BackendKind, DIMS, LoadError};

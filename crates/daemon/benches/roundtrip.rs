@@ -10,17 +10,20 @@ use std::time::{Duration, Instant};
 
 use bilateral::{CommandFrame, StateFrame};
 use daemon::config::IpcConfig;
-use daemon::ipc::{IceoryxPolicyIo, PolicyClient, PolicyIo, ThreadedPolicyIo};
+use daemon::io_thread::ThreadedPolicyIo;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::*;
+// Not `prelude::*`: its `ipc` module (the service type) would shadow the `ipc` crate.
+use iceoryx2::prelude::{Node, ServiceName};
+use iceoryx2::service::ipc::Service as IoxService;
+use ipc::{IceoryxPolicyIo, PolicyClient, PolicyIo};
 
 const N: usize = 20_000;
 const WARMUP: usize = 1_000;
 
-type PlainPorts = (Publisher<ipc::Service, u64, ()>, Subscriber<ipc::Service, u64, ()>);
+type PlainPorts = (Publisher<IoxService, u64, ()>, Subscriber<IoxService, u64, ()>);
 
-fn plain_ports(node: &Node<ipc::Service>, tx: &str, rx: &str) -> PlainPorts {
+fn plain_ports(node: &Node<IoxService>, tx: &str, rx: &str) -> PlainPorts {
     let open = |n: &str| {
         let name = ServiceName::new(n).unwrap();
         node.service_builder(&name).publish_subscribe::<u64>().open_or_create().unwrap()
@@ -34,7 +37,7 @@ fn plain_ports(node: &Node<ipc::Service>, tx: &str, rx: &str) -> PlainPorts {
 fn echo(role: &str, prefix: &str) {
     let deadline = Instant::now() + Duration::from_secs(120);
     if role == "plain" {
-        let node = daemon::ipc::node("rt-bench-echo").unwrap();
+        let node = ipc::node("rt-bench-echo").unwrap();
         let (tx, rx) = plain_ports(&node, &format!("{prefix}pong"), &format!("{prefix}ping"));
         while Instant::now() < deadline {
             if let Ok(Some(s)) = rx.receive() {
@@ -110,7 +113,7 @@ fn round_trips(mut send: impl FnMut(u64), mut echoed: impl FnMut(u64) -> bool) -
 }
 
 fn plain(prefix: &str) -> Vec<u64> {
-    let node = daemon::ipc::node("rt-bench-main").unwrap();
+    let node = ipc::node("rt-bench-main").unwrap();
     let (tx, rx) = plain_ports(&node, &format!("{prefix}ping"), &format!("{prefix}pong"));
     let mut child = spawn_echo("plain", prefix);
     let out = round_trips(
@@ -156,7 +159,8 @@ fn main() {
     let pid = std::process::id();
     println!("iceoryx2 round trips, {N} each after {WARMUP} warm-up, both sides busy-polling");
     let plain_p99 = report("plain u64", plain(&format!("rt-plain-{pid}/")));
-    let cfg = |p: &str| IpcConfig { prefix: p.to_string(), ..IpcConfig::default() };
+    let cfg =
+        |p: &str| IpcConfig { prefix: p.to_string(), ..IpcConfig::default() }.policy_services();
     let p = format!("rt-direct-{pid}/");
     let mut direct = IceoryxPolicyIo::open(&cfg(&p), "rt-bench-direct").unwrap();
     let direct_p99 = report("bilate-direct", bilate(&p, &mut direct));

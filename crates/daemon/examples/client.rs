@@ -4,7 +4,7 @@
 use std::time::Duration;
 
 use bilateral::CommandFrame;
-use daemon::ipc::PolicyClient;
+use ipc::PolicyClient;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();

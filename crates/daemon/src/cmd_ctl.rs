@@ -6,14 +6,13 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use daemon::config::{ModeName, method_code, parse_method};
-use daemon::control::{ControlRequest, RequestKind};
-use daemon::ipc::ControlClient;
+use ipc::{ControlClient, ControlRequest, RequestKind};
 
 /// Arguments of `ctl`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Service prefix of the daemon.
-    #[arg(long, default_value = "bilate/")]
+    #[arg(long, default_value = ipc::DEFAULT_PREFIX)]
     prefix: String,
     /// How long to wait for the daemon [s].
     #[arg(long, default_value_t = 3.0)]

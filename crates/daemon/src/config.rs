@@ -183,10 +183,21 @@ pub struct IpcConfig {
     pub io_poll_us: u64,
 }
 
+impl IpcConfig {
+    /// The sizes the daemon creates the policy services with.
+    pub fn policy_services(&self) -> ipc::PolicyServices {
+        ipc::PolicyServices {
+            prefix: self.prefix.clone(),
+            max_clients: self.max_clients,
+            command_buffer: self.command_buffer,
+        }
+    }
+}
+
 impl Default for IpcConfig {
     fn default() -> Self {
         Self {
-            prefix: "bilate/".into(),
+            prefix: ipc::DEFAULT_PREFIX.into(),
             policy_period_s: 0.020,
             command_buffer: 4,
             max_clients: 8,
@@ -572,11 +583,11 @@ impl DaemonConfig {
                 "must be 1..=200 characters without spaces or control characters",
             ));
         }
-        let names = crate::ipc::ServiceNames::new(&i.prefix);
-        for name in [&names.state, &names.command, &names.control] {
-            if let Err(e) = iceoryx2::prelude::ServiceName::new(name) {
-                return Err(invalid("ipc.prefix", format!("gives no valid service name: {e:?}")));
-            }
+        if let Err(e) = ipc::ServiceNames::new(&i.prefix).check() {
+            return Err(invalid(
+                "ipc.prefix",
+                format!("gives no valid service name: {:?}", e.source),
+            ));
         }
         let ratio = i.policy_period_s / l.period_s;
         if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0) {

@@ -19,6 +19,7 @@ use bilateral::{
     StepOutput, ValidCommand,
 };
 use dynamics::Estimates;
+use ipc::{CommandState, ControlError, LoopStatus, PolicyIo};
 use recorder::{
     CommandFrameRecord, CommandSample, CommandSource, Device, DeviceSample, EventKind, EventRecord,
     Record, RecordSink, StateFrameRecord,
@@ -28,9 +29,7 @@ use rtrb::{Consumer, Producer, RingBuffer};
 use crate::backend::DeviceBackend;
 use crate::clock::Clock;
 use crate::config::{ModeName, method_code};
-use crate::control::{CommandState, ControlError, LoopStatus};
 use crate::events::EventPool;
-use crate::ipc::PolicyIo;
 use crate::stats::{TimingStats, TimingSummary};
 use crate::watchdog::{CommandGate, Rejection};
 

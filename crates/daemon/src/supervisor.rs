@@ -18,6 +18,10 @@ use std::thread;
 use std::time::{Duration, Instant};
 
 use bilateral::{BilateralController, ControllerConfigError};
+use ipc::{
+    ControlError, ControlRequest, ControlResponse, ControlServer, ControlServerError,
+    IceoryxPolicyIo, LoopStatus, NodeError, PolicyIo, PolicyIoOpenError, RequestKind, SweepReport,
+};
 use recorder::{RecordSink, Recorder, RecorderReport, RunMetadata, StartError, WriterStatus};
 use thiserror::Error;
 
@@ -25,11 +29,8 @@ use crate::access;
 use crate::backend;
 use crate::clock::MonotonicClock;
 use crate::config::{DaemonConfig, ModeName, method_from_code};
-use crate::control::{ControlError, ControlRequest, ControlResponse, LoopStatus, RequestKind};
 use crate::events::{self, EventPoolFiller};
-use crate::ipc::{
-    self, ControlServer, IceoryxPolicyIo, IpcError, PolicyIo, SweepReport, ThreadedPolicyIo,
-};
+use crate::io_thread::{IoThreadError, ThreadedPolicyIo};
 use crate::notify::{self, Notifier};
 use crate::rt::{self, RtReport};
 use crate::rt_loop::{
@@ -40,9 +41,18 @@ use crate::watchdog::CommandGate;
 /// Why the daemon could not run.
 #[derive(Debug, Error)]
 pub enum RunError {
-    /// iceoryx2 set-up failed.
+    /// The control thread's iceoryx2 node could not be created.
     #[error(transparent)]
-    Ipc(#[from] IpcError),
+    Node(#[from] NodeError),
+    /// The control service could not be created.
+    #[error(transparent)]
+    ControlService(#[from] ControlServerError),
+    /// The policy services could not be created (on the loop thread).
+    #[error(transparent)]
+    PolicyServices(#[from] PolicyIoOpenError),
+    /// The policy services' I/O thread could not start.
+    #[error(transparent)]
+    IoThread(#[from] IoThreadError),
     /// The first recording could not start.
     #[error("{}: cannot start recording: {source}", path.display())]
     Recorder {
@@ -218,9 +228,9 @@ fn build_loop(
     let node_name = format!("bilated-rt-{}", std::process::id());
     let io: Box<dyn PolicyIo> = if config.ipc.io_thread {
         let poll = Duration::from_micros(config.ipc.io_poll_us);
-        Box::new(ThreadedPolicyIo::spawn(&config.ipc, &node_name, poll)?)
+        Box::new(ThreadedPolicyIo::spawn(&config.ipc.policy_services(), &node_name, poll)?)
     } else {
-        Box::new(IceoryxPolicyIo::open(&config.ipc, &node_name)?)
+        Box::new(IceoryxPolicyIo::open(&config.ipc.policy_services(), &node_name)?)
     };
     let mut backend = backend::build(&config.backend);
     let (theta_m, theta_s) = backend.measure();

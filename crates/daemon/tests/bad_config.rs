@@ -7,7 +7,7 @@ mod common;
 use std::process::Command;
 use std::time::Duration;
 
-use daemon::ipc::ControlClient;
+use ipc::ControlClient;
 
 fn bilated(args: &[&std::ffi::OsStr]) -> (Option<i32>, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_bilated")).args(args).output().unwrap();

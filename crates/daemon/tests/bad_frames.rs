@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use bilateral::CommandFrame;
 use common::{Daemon, LONG, TARGET};
-use daemon::ipc::PolicyClient;
+use ipc::PolicyClient;
 use recorder::{CommandSource, EventKind, read_file};
 
 #[derive(Default, Debug)]

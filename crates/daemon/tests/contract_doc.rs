@@ -12,12 +12,12 @@ use std::mem::{align_of, offset_of, size_of};
 
 use bilateral::{CommandFrame, Flags, Method, Mode, StateFrame};
 use daemon::config::{DaemonConfig, IpcConfig, ModeName, method_from_code};
-use daemon::control::{
-    CommandState, ControlError, ControlRequest, ControlResponse, LoopStatus, RequestKind,
-};
-use daemon::ipc::ServiceNames;
 use doc::{DOC, check_layout, code_rows, codes, int, name, section, spans, table};
 use iceoryx2::prelude::ZeroCopySend;
+use ipc::{
+    CommandState, ControlError, ControlRequest, ControlResponse, LoopStatus, RequestKind,
+    ServiceNames,
+};
 
 const FRAMES_PY: &str = include_str!("../../../python/train/bilate/frames.py");
 

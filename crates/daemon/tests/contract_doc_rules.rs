@@ -16,10 +16,10 @@ use bilateral::{
     Command, CommandError, CommandFrame, Flags, Method, Mode, SafetyLimits, StalenessAction,
 };
 use daemon::config::{DaemonConfig, ModeName};
-use daemon::control::{CommandState, LoopStatus};
 use daemon::watchdog::{CommandGate, GateCounters, MAX_SEQ_WINDOW, Rejection};
 use doc::{int, key_value, name, number, range, section, spans, table};
 use dynamics::{JointLimits, Vector3};
+use ipc::{CommandState, LoopStatus};
 
 const CMD_RUN: &str = include_str!("../src/cmd_run.rs");
 

@@ -15,7 +15,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use common::{Daemon, IsolatedDomain, LONG};
-use daemon::ipc::PolicyClient;
+use ipc::PolicyClient;
 use recorder::{ReadMode, inspect_file, read_file, read_file_tolerant};
 
 const CHUNK_BYTES: u64 = 32 * 1024;

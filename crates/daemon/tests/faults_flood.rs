@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 
 use bilateral::CommandFrame;
 use common::{Daemon, KHZ_TOPICS, LONG, TARGET};
-use daemon::ipc::PolicyClient;
+use ipc::PolicyClient;
 use recorder::{CommandSource, read_file};
 
 const FLOOD_PERIOD: Duration = Duration::from_micros(10);

@@ -7,8 +7,8 @@ mod rig;
 use std::sync::atomic::AtomicBool;
 
 use daemon::config::ModeName;
-use daemon::control::{CommandState, ControlError};
 use daemon::rt_loop::LoopRequest;
+use ipc::{CommandState, ControlError};
 use recorder::{CommandSource, EventKind, Recorder, RecorderConfig, RunMetadata, read_file};
 use rig::rig;
 

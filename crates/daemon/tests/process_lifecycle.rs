@@ -10,7 +10,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use common::{Daemon, KHZ_TOPICS, LONG};
-use daemon::ipc::PolicyClient;
+use ipc::PolicyClient;
 use recorder::read_file;
 
 #[test]

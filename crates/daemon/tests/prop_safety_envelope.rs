@@ -28,8 +28,8 @@ use std::sync::{Arc, Mutex};
 use bilateral::{CommandFrame, Flags, SafetyLimits, StateFrame};
 use daemon::backend::DeviceBackend;
 use daemon::config::ModeName;
-use daemon::ipc::PolicyIo;
 use dynamics::{JointLimits, Vector3};
+use ipc::PolicyIo;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed, TestRunner};
 

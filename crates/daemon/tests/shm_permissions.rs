@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 
 use bilateral::CommandFrame;
 use common::{Daemon, LONG};
-use daemon::ipc::PolicyClient;
+use ipc::PolicyClient;
 
 /// Every file and directory under `root` (recursively), and `root` itself.
 fn walk(root: &Path, out: &mut Vec<PathBuf>) {

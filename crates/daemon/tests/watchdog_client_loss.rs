@@ -6,7 +6,7 @@
 mod common;
 
 use common::{Daemon, LONG};
-use daemon::control::CommandState;
+use ipc::CommandState;
 use recorder::{CommandSource, EventKind, read_file};
 
 const MS: u64 = 1_000_000;

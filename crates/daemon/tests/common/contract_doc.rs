@@ -5,7 +5,7 @@
 
 use std::mem::size_of;
 
-use daemon::control::LoopStatus;
+use ipc::LoopStatus;
 
 pub const DOC: &str = include_str!("../../../../docs/ipc-contract.md");
 

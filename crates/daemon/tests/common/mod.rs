@@ -9,8 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use daemon::control::{ControlRequest, LoopStatus, RequestKind};
-use daemon::ipc::ControlClient;
+use ipc::{ControlClient, ControlRequest, LoopStatus, RequestKind};
 
 pub const LONG: Duration = Duration::from_secs(60);
 /// Timeout of one control request inside a polling loop.
@@ -155,7 +154,7 @@ impl Daemon {
         ControlClient::open(&self.prefix, LONG).expect("control service")
     }
 
-    pub fn request(&self, request: &ControlRequest) -> daemon::control::ControlResponse {
+    pub fn request(&self, request: &ControlRequest) -> ipc::ControlResponse {
         let client = self.control();
         let start = Instant::now();
         loop {

@@ -12,9 +12,9 @@ use daemon::backend::DeviceBackend;
 use daemon::clock::FakeClock;
 use daemon::config::{DaemonConfig, ModeName};
 use daemon::events;
-use daemon::ipc::PolicyIo;
 use daemon::rt_loop::{LoopSettings, LoopShared, MailboxClient, RtLoop, mailbox};
 use daemon::watchdog::CommandGate;
+use ipc::PolicyIo;
 use recorder::RecordSink;
 
 /// Answers each state with `target` (or with nothing while `silent`).
