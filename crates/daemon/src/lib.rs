@@ -1,7 +1,7 @@
 //! `daemon`: the library behind `bilated`, the real-time process of bilate. It owns the 1 kHz
 //! loop on an absolute-deadline timer ([`rt_loop`]), the injected clock ([`clock`]), the
 //! typed TOML configuration ([`config`]), the iceoryx2 services and their payloads ([`ipc`],
-//! [`control`]), the command watchdog ([`watchdog`]), timing statistics ([`stats`]), systemd
+//! [`control`]), timing statistics ([`stats`]), systemd
 //! notification ([`notify`]), real-time set-up ([`rt`]), signal handling ([`signals`]) and
 //! the device backends ([`backend`]), file and shared-memory access ([`access`]); the subcommands live in `cmd_*` modules of the binary.
 
@@ -20,4 +20,3 @@ pub mod rt_loop;
 pub mod signals;
 pub mod stats;
 pub mod supervisor;
-pub mod watchdog;

@@ -1,8 +1,9 @@
 //! The real-time loop: one iteration per control period on an absolute-deadline timer.
 //!
 //! Each iteration, in order: sleep until `t0 + k·T`; answer control requests from the
-//! mailbox; drain received command frames through the [`CommandGate`]; measure both
-//! devices; pick the slave command (fresh / hold / safe stop); one controller step; apply
+//! mailbox; offer received command frames to the [`Arbiter`]; measure both devices; let the
+//! arbiter pick the slave command (fresh / hold / safe stop; the loop switches the controller
+//! and writes the events of its transitions); one controller step; apply
 //! the torques; record the samples; every policy period publish a state frame; statistics.
 //! Sample times are `t0 + k·T` (the schedule, not the wake time).
 //!
@@ -10,81 +11,35 @@
 //! ([`PolicyIo`]), the control thread talks to the loop through wait-free SPSC rings
 //! ([`Mailbox`]), recording goes through `RecordSink::try_push`, event text comes from a
 //! preallocated pool ([`EventPool`]), histograms are fixed arrays.
+//!
+//! The control mailbox lives in `rt_loop/mailbox.rs`, what the loop reports (safety events,
+//! recorded samples, the status) in `rt_loop/report.rs`; which command drives the slave is
+//! `bilateral::Arbiter`'s decision, not the loop's.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use bilateral::{
-    BilateralController, CommandFrame, Flags, Method, Mode, StalenessAction, StateFrame, StepInput,
-    StepOutput, ValidCommand,
+    Arbiter, BilateralController, CommandFrame, Flags, Method, Mode, Rejection, StalenessAction,
+    StateFrame, StepInput, Transition, ValidCommand,
 };
 use dynamics::Estimates;
-use recorder::{
-    CommandFrameRecord, CommandSample, CommandSource, Device, DeviceSample, EventKind, EventRecord,
-    Record, RecordSink, StateFrameRecord,
-};
-use rtrb::{Consumer, Producer, RingBuffer};
+use recorder::{CommandFrameRecord, EventKind, EventRecord, Record, RecordSink, StateFrameRecord};
 
 use crate::backend::DeviceBackend;
 use crate::clock::Clock;
-use crate::config::{ModeName, method_code};
-use crate::control::{CommandState, ControlError, LoopStatus};
+use crate::config::ModeName;
+use crate::control::LoopStatus;
 use crate::events::EventPool;
 use crate::ipc::PolicyIo;
 use crate::stats::{TimingStats, TimingSummary};
-use crate::watchdog::{CommandGate, Rejection};
 
-/// A request from the control thread.
-pub enum LoopRequest {
-    /// Status only.
-    Status,
-    /// Change mode.
-    SetMode(ModeName, Method),
-    /// Latch the emergency stop.
-    EStop,
-    /// Clear the emergency stop (devices hold).
-    ResetEstop,
-    /// Start recording into this sink; `detail` becomes the `recording` event.
-    Attach {
-        /// The recorder's producer end.
-        sink: RecordSink,
-        /// Event text (formatted off the loop thread).
-        detail: String,
-    },
-    /// Stop recording: the sink comes back in the reply.
-    Detach,
-}
+mod mailbox;
+mod report;
 
-/// The loop's answer to one [`LoopRequest`].
-pub struct LoopReply {
-    /// Outcome.
-    pub error: ControlError,
-    /// Status after handling the request.
-    pub status: LoopStatus,
-    /// The detached sink (`Detach`), or a sink refused by `Attach`.
-    pub sink: Option<RecordSink>,
-}
+use report::Throttle;
 
-/// The loop's end of the control mailbox.
-pub struct Mailbox {
-    requests: Consumer<LoopRequest>,
-    replies: Producer<LoopReply>,
-}
-
-/// The control thread's end.
-pub struct MailboxClient {
-    /// Requests to the loop.
-    pub requests: Producer<LoopRequest>,
-    /// Replies, one per request, in order.
-    pub replies: Consumer<LoopReply>,
-}
-
-/// A mailbox pair.
-pub fn mailbox() -> (Mailbox, MailboxClient) {
-    let (req_p, req_c) = RingBuffer::new(8);
-    let (rep_p, rep_c) = RingBuffer::new(8);
-    (Mailbox { requests: req_c, replies: rep_p }, MailboxClient { requests: req_p, replies: rep_c })
-}
+pub use mailbox::{LoopReply, LoopRequest, Mailbox, MailboxClient, mailbox};
 
 /// Progress the loop shares with other threads (watchdog pings, readiness).
 #[derive(Debug, Default)]
@@ -116,35 +71,13 @@ pub struct LoopSettings {
     pub max_commands_per_iteration: usize,
 }
 
-/// Minimum spacing of repeated events of one kind [ns].
-const EVENT_SPACING_NS: u64 = 100_000_000;
-
 #[derive(Debug, Default, Clone, Copy)]
 struct Counters {
     states_published: u64,
     state_publish_failures: u64,
-    stale_holds: u64,
-    stale_safe_stops: u64,
-    resumes: u64,
     saturated_periods: u64,
     joint_limit_periods: u64,
     sensor_fault_periods: u64,
-}
-
-/// Spacing of one kind of repeated event.
-#[derive(Debug, Default, Clone, Copy)]
-struct Throttle {
-    last_ns: Option<u64>,
-}
-
-impl Throttle {
-    fn ready(&mut self, t_ns: u64) -> bool {
-        let ok = self.last_ns.is_none_or(|l| t_ns >= l + EVENT_SPACING_NS);
-        if ok {
-            self.last_ns = Some(t_ns);
-        }
-        ok
-    }
 }
 
 /// What a finished run reports.
@@ -163,7 +96,7 @@ pub struct RtLoop {
     settings: LoopSettings,
     backend: Box<dyn DeviceBackend>,
     controller: BilateralController,
-    gate: CommandGate,
+    arbiter: Arbiter,
     io: Box<dyn PolicyIo>,
     mailbox: Option<Mailbox>,
     events: EventPool,
@@ -172,8 +105,6 @@ pub struct RtLoop {
     selected: ModeName,
     method: Method,
     estop: bool,
-    command_state: CommandState,
-    fresh_in_episode: bool,
     seq: u64,
     k: u64,
     t_ns: u64,
@@ -191,26 +122,12 @@ pub struct RtLoop {
     throttle_drop: Throttle,
 }
 
-fn source(s: bilateral::CommandSource) -> CommandSource {
-    match s {
-        bilateral::CommandSource::Master => CommandSource::Master,
-        bilateral::CommandSource::Policy => CommandSource::Policy,
-        bilateral::CommandSource::Hold => CommandSource::Hold,
-        bilateral::CommandSource::SafeStop => CommandSource::SafeStop,
-        bilateral::CommandSource::None => CommandSource::None,
-    }
-}
-
 fn nine(e: &Estimates) -> [f64; 9] {
     let mut v = [0.0; 9];
     v[..3].copy_from_slice(e.theta.as_slice());
     v[3..6].copy_from_slice(e.dtheta.as_slice());
     v[6..].copy_from_slice(e.tau_res.as_slice());
     v
-}
-
-fn mode_text(mode: ModeName, method: Method) -> (&'static str, &'static str) {
-    (mode.name(), if mode == ModeName::Autonomous { method.name() } else { "" })
 }
 
 impl RtLoop {
@@ -220,7 +137,7 @@ impl RtLoop {
         settings: LoopSettings,
         mut backend: Box<dyn DeviceBackend>,
         controller: BilateralController,
-        gate: CommandGate,
+        arbiter: Arbiter,
         io: Box<dyn PolicyIo>,
         mailbox: Option<Mailbox>,
         events: EventPool,
@@ -232,7 +149,7 @@ impl RtLoop {
             settings,
             backend,
             controller,
-            gate,
+            arbiter,
             io,
             mailbox,
             events,
@@ -241,8 +158,6 @@ impl RtLoop {
             selected: settings.mode,
             method: settings.method,
             estop: false,
-            command_state: CommandState::Unused,
-            fresh_in_episode: false,
             seq: 0,
             k: 0,
             t_ns: 0,
@@ -272,9 +187,7 @@ impl RtLoop {
         let period = self.settings.period_ns;
         let t0 = clock.now_ns() + period;
         if self.selected == ModeName::Autonomous {
-            self.gate.new_episode(t0);
-            self.command_state = CommandState::Hold;
-            self.fresh_in_episode = false;
+            self.arbiter.new_episode(t0);
         }
         let mut k = 0u64;
         while !stop.load(Ordering::Relaxed) && max_iterations.is_none_or(|m| k < m) {
@@ -330,7 +243,7 @@ impl RtLoop {
         self.safety_events(t_ns, out.flags);
         self.record_samples(t_ns, &out);
         let mut flags = out.flags;
-        if matches!(self.command_state, CommandState::Hold | CommandState::SafeStop) {
+        if matches!(self.arbiter.state(), Some(StalenessAction::Hold | StalenessAction::SafeStop)) {
             flags |= Flags::STALE_COMMAND;
         }
         self.period_flags |= flags & (Flags::SATURATED | Flags::JOINT_LIMIT | Flags::SENSOR_FAULT);
@@ -374,99 +287,9 @@ impl RtLoop {
         }
     }
 
-    fn handle_mailbox(&mut self, t_ns: u64) {
-        let Some(mut mb) = self.mailbox.take() else { return };
-        while let Ok(request) = mb.requests.pop() {
-            let mut sink_back = None;
-            let error = match request {
-                LoopRequest::Status => ControlError::None,
-                LoopRequest::SetMode(mode, method) => self.set_mode(t_ns, mode, method),
-                LoopRequest::EStop => {
-                    if !self.estop {
-                        self.estop = true;
-                        self.switch_controller(Mode::SafeStop);
-                        self.event(
-                            t_ns,
-                            EventKind::SafeStop,
-                            format_args!("emergency stop latched"),
-                        );
-                    }
-                    ControlError::None
-                }
-                LoopRequest::ResetEstop => {
-                    if self.estop {
-                        self.estop = false;
-                        self.selected = ModeName::Hold;
-                        self.command_state = CommandState::Unused;
-                        self.switch_controller(Mode::Hold);
-                        self.event(
-                            t_ns,
-                            EventKind::Hold,
-                            format_args!("emergency stop reset: both devices hold"),
-                        );
-                    }
-                    ControlError::None
-                }
-                LoopRequest::Attach { sink, detail } => {
-                    if self.sink.is_some() {
-                        sink_back = Some(sink);
-                        ControlError::AlreadyRecording
-                    } else {
-                        self.sink = Some(sink);
-                        self.push(Record::Event(EventRecord {
-                            t_ns,
-                            kind: EventKind::Recording,
-                            detail,
-                        }));
-                        ControlError::None
-                    }
-                }
-                LoopRequest::Detach => {
-                    if self.sink.is_some() {
-                        self.event(t_ns, EventKind::Recording, format_args!("recording stopped"));
-                        sink_back = self.sink.take();
-                        ControlError::None
-                    } else {
-                        ControlError::NotRecording
-                    }
-                }
-            };
-            let status = self.status();
-            if mb.replies.push(LoopReply { error, status, sink: sink_back }).is_err() {
-                // The control thread always drains replies; a full ring means it is gone.
-            }
-        }
-        self.mailbox = Some(mb);
-    }
-
     fn switch_controller(&mut self, mode: Mode) {
         self.controller.set_mode(mode);
         self.backend.set_mode(mode);
-    }
-
-    fn set_mode(&mut self, t_ns: u64, mode: ModeName, method: Method) -> ControlError {
-        if self.estop {
-            return ControlError::EstopLatched;
-        }
-        let (from, from_m) = mode_text(self.selected, self.method);
-        let (to, to_m) = mode_text(mode, method);
-        self.selected = mode;
-        self.method = method;
-        self.switch_controller(mode.to_mode(method));
-        if mode == ModeName::Autonomous {
-            self.gate.new_episode(t_ns);
-            self.command_state = CommandState::Hold;
-            self.fresh_in_episode = false;
-        } else {
-            self.command_state = CommandState::Unused;
-        }
-        let episode = self.gate.episode();
-        self.event(
-            t_ns,
-            EventKind::Phase,
-            format_args!("mode {from} {from_m} -> {to} {to_m} (episode {episode})"),
-        );
-        ControlError::None
     }
 
     fn receive_commands(&mut self, t_ns: u64) {
@@ -482,7 +305,7 @@ impl RtLoop {
             if self.selected != ModeName::Autonomous || self.estop {
                 continue;
             }
-            if let Err(why) = self.gate.offer(&frame) {
+            if let Err(why) = self.arbiter.offer(&frame) {
                 self.period_flags |= Flags::COMMAND_REJECTED;
                 self.dropped_event(t_ns, &frame, why);
             }
@@ -491,9 +314,7 @@ impl RtLoop {
 
     fn dropped_event(&mut self, t_ns: u64, frame: &CommandFrame, why: Rejection) {
         if self.throttle_drop.ready(t_ns) {
-            let c = *self.gate.counters();
-            let total =
-                c.dropped_invalid + c.dropped_unknown_seq + c.dropped_old_seq + c.dropped_episode;
+            let total = self.arbiter.counters().dropped_total();
             self.event(
                 t_ns,
                 EventKind::FrameDropped,
@@ -510,119 +331,41 @@ impl RtLoop {
         if self.estop || self.selected != ModeName::Autonomous {
             return None;
         }
-        let (action, command) = self.gate.action(t_ns);
-        let next = match action {
-            StalenessAction::Fresh => CommandState::Fresh,
-            StalenessAction::Hold => CommandState::Hold,
-            StalenessAction::SafeStop => CommandState::SafeStop,
-        };
-        let prev = self.command_state;
-        if next != prev {
-            self.command_state = next;
-            let autonomous = Mode::Autonomous(self.method);
-            match next {
-                CommandState::Hold => {
-                    self.counters.stale_holds += 1;
-                    if prev == CommandState::SafeStop {
-                        self.switch_controller(autonomous);
-                    }
-                    self.event(t_ns, EventKind::Stale, format_args!("hold: command stale (no fresh answer within the hold timeout); slave holds"));
-                    self.event(t_ns, EventKind::Hold, format_args!("slave holds: stale command"));
-                }
-                CommandState::SafeStop => {
-                    self.counters.stale_safe_stops += 1;
-                    self.switch_controller(Mode::SafeStop);
-                    self.event(
-                        t_ns,
-                        EventKind::SafeStop,
-                        format_args!("safe stop: no command within the safe-stop timeout"),
-                    );
-                }
-                CommandState::Fresh => {
-                    if prev == CommandState::SafeStop {
-                        self.switch_controller(autonomous);
-                    }
-                    if self.fresh_in_episode {
-                        self.counters.resumes += 1;
-                        let seq = self.gate.last_seq().unwrap_or(0);
-                        self.event(
-                            t_ns,
-                            EventKind::Stale,
-                            format_args!("fresh: command seq {seq} resumed the slave"),
-                        );
-                    }
-                    self.fresh_in_episode = true;
-                }
-                CommandState::Unused => {}
-            }
+        let decision = self.arbiter.decide(t_ns);
+        if let Some(t) = decision.transition {
+            self.transition(t_ns, t);
         }
-        command
+        decision.command
     }
 
-    fn safety_events(&mut self, t_ns: u64, flags: u32) {
-        let rising = flags & !self.prev_step_flags;
-        self.prev_step_flags = flags;
-        if flags & Flags::SATURATED != 0 {
-            self.counters.saturated_periods += 1;
-            if rising & Flags::SATURATED != 0 && self.throttle_sat.ready(t_ns) {
-                let n = self.counters.saturated_periods;
-                self.event(
-                    t_ns,
-                    EventKind::Saturation,
-                    format_args!("torque saturated ({n} periods so far)"),
-                );
-            }
+    /// Switches the controller and writes the events of one arbiter transition.
+    fn transition(&mut self, t_ns: u64, t: Transition) {
+        if t.leaves_safe_stop() {
+            self.switch_controller(Mode::Autonomous(self.method));
         }
-        if flags & Flags::JOINT_LIMIT != 0 {
-            self.counters.joint_limit_periods += 1;
-            if rising & Flags::JOINT_LIMIT != 0 && self.throttle_limit.ready(t_ns) {
-                let n = self.counters.joint_limit_periods;
-                self.event(
-                    t_ns,
-                    EventKind::JointLimit,
-                    format_args!("joint limit reached or command clamped ({n} periods so far)"),
-                );
+        match t {
+            Transition::Hold { .. } => {
+                self.event(t_ns, EventKind::Stale, format_args!("hold: command stale (no fresh answer within the hold timeout); slave holds"));
+                self.event(t_ns, EventKind::Hold, format_args!("slave holds: stale command"));
             }
-        }
-        if flags & Flags::SENSOR_FAULT != 0 {
-            self.counters.sensor_fault_periods += 1;
-            if rising & Flags::SENSOR_FAULT != 0 && self.throttle_fault.ready(t_ns) {
-                let n = self.counters.sensor_fault_periods;
+            Transition::SafeStop { .. } => {
+                self.switch_controller(Mode::SafeStop);
                 self.event(
                     t_ns,
                     EventKind::SafeStop,
-                    format_args!(
-                        "sensor fault: non-finite reading, torque zeroed ({n} periods so far)"
-                    ),
+                    format_args!("safe stop: no command within the safe-stop timeout"),
                 );
             }
+            Transition::Fresh { resume: true, .. } => {
+                let seq = self.arbiter.last_seq().unwrap_or(0);
+                self.event(
+                    t_ns,
+                    EventKind::Stale,
+                    format_args!("fresh: command seq {seq} resumed the slave"),
+                );
+            }
+            Transition::Fresh { resume: false, .. } => {}
         }
-    }
-
-    fn record_samples(&mut self, t_ns: u64, out: &StepOutput) {
-        if self.sink.is_none() {
-            return;
-        }
-        let device = |device, e: &Estimates, tau: &dynamics::Vector3<f64>| DeviceSample {
-            t_ns,
-            device,
-            theta: e.theta.into(),
-            dtheta: e.dtheta.into(),
-            tau_res: e.tau_res.into(),
-            tau_ref: (*tau).into(),
-            tau_dis: e.tau_dis.into(),
-            tau_motor: (*tau).into(),
-        };
-        self.push(Record::Device(device(Device::Master, &out.est_m, &out.tau_ref_m)));
-        self.push(Record::Device(device(Device::Slave, &out.est_s, &out.tau_ref_s)));
-        let a = &out.applied;
-        self.push(Record::Command(CommandSample {
-            t_ns,
-            source: source(a.source),
-            theta: a.theta.into(),
-            dtheta: a.dtheta.into(),
-            tau: a.tau.into(),
-        }));
     }
 
     fn publish_state(&mut self, t_ns: u64) {
@@ -630,7 +373,7 @@ impl RtLoop {
         let frame = StateFrame {
             seq: self.seq,
             time_ns: t_ns,
-            episode: self.gate.episode(),
+            episode: self.arbiter.episode(),
             mode: self.controller.mode().code(),
             flags: self.last_flags,
             reserved: 0,
@@ -643,7 +386,7 @@ impl RtLoop {
         } else {
             self.counters.state_publish_failures += 1;
         }
-        self.gate.note_state(frame.seq, frame.time_ns);
+        self.arbiter.note_state(frame.seq, frame.time_ns);
         self.push(Record::StateFrame(StateFrameRecord {
             seq: frame.seq,
             time_ns: frame.time_ns,
@@ -659,54 +402,5 @@ impl RtLoop {
         let record = self.window_stats.to_record(t_ns);
         self.push(Record::LoopStats(record));
         self.window_stats.clear();
-    }
-
-    /// A status snapshot now.
-    pub fn status(&self) -> LoopStatus {
-        let c = self.gate.counters();
-        let w = self.run_stats.wakeup.summary();
-        let d = self.run_stats.work.summary();
-        LoopStatus {
-            iterations: self.shared.iterations.load(Ordering::Relaxed),
-            time_ns: self.t_ns,
-            mode: self.controller.mode().code(),
-            selected_mode: self.selected.code(),
-            method: method_code(self.method),
-            flags: self.last_flags,
-            command_state: self.command_state as u32,
-            estop: u32::from(self.estop),
-            recording: u32::from(self.sink.is_some()),
-            episode: self.gate.episode(),
-            states_published: self.counters.states_published,
-            state_publish_failures: self.counters.state_publish_failures,
-            last_state_seq: self.seq,
-            commands_received: c.received,
-            commands_accepted: c.accepted,
-            commands_superseded: c.superseded,
-            commands_overflowed: self.io.commands_overflowed(),
-            dropped_invalid: c.dropped_invalid,
-            dropped_unknown_seq: c.dropped_unknown_seq,
-            dropped_old_seq: c.dropped_old_seq,
-            dropped_episode: c.dropped_episode,
-            last_command_seq: self.gate.last_seq().unwrap_or(0),
-            stale_holds: self.counters.stale_holds,
-            stale_safe_stops: self.counters.stale_safe_stops,
-            resumes: self.counters.resumes,
-            saturated_periods: self.counters.saturated_periods,
-            joint_limit_periods: self.counters.joint_limit_periods,
-            sensor_fault_periods: self.counters.sensor_fault_periods,
-            record_dropped: self.sink.as_ref().map_or(0, |s| s.dropped_records()),
-            recording_failures: 0,
-            events_dropped: self.events.dropped(),
-            overruns: self.run_stats.overruns,
-            wakeup_p50_ns: w.p50_ns,
-            wakeup_p99_ns: w.p99_ns,
-            wakeup_max_ns: w.max_ns,
-            work_p50_ns: d.p50_ns,
-            work_p99_ns: d.p99_ns,
-            work_max_ns: d.max_ns,
-            slave_theta: self.est_s.theta.into(),
-            master_theta: self.est_m.theta.into(),
-        }
     }
 }

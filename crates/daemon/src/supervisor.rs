@@ -17,7 +17,7 @@ use std::sync::mpsc;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use bilateral::{BilateralController, ControllerConfigError};
+use bilateral::{Arbiter, BilateralController, ControllerConfigError};
 use recorder::{RecordSink, Recorder, RecorderReport, RunMetadata, StartError, WriterStatus};
 use thiserror::Error;
 
@@ -35,7 +35,6 @@ use crate::rt::{self, RtReport};
 use crate::rt_loop::{
     self, LoopOutcome, LoopReply, LoopRequest, LoopSettings, LoopShared, MailboxClient, RtLoop,
 };
-use crate::watchdog::CommandGate;
 
 /// Why the daemon could not run.
 #[derive(Debug, Error)]
@@ -228,8 +227,8 @@ fn build_loop(
     let mode = l.mode.to_mode(l.method);
     let mut controller = BilateralController::new(config.controller, mode, theta_m, theta_s)?;
     controller.warm_start_gravity();
-    let gate =
-        CommandGate::new(config.controller.safety, config.staleness(), config.watchdog.seq_window);
+    let arbiter =
+        Arbiter::new(config.controller.safety, config.staleness(), config.watchdog.seq_window);
     let period_ns = (l.period_s * 1e9).round() as u64;
     let settings = LoopSettings {
         period_ns,
@@ -240,7 +239,7 @@ fn build_loop(
         method: l.method,
         max_commands_per_iteration: config.ipc.command_buffer + 2,
     };
-    Ok(RtLoop::new(settings, backend, controller, gate, io, Some(mailbox), pool, sink, shared))
+    Ok(RtLoop::new(settings, backend, controller, arbiter, io, Some(mailbox), pool, sink, shared))
 }
 
 /// An error and its sources on one line (`…: write failed: I/O error…: No space left on

@@ -1,6 +1,6 @@
 //! Keeps `docs/ipc-contract.md` honest, part 2: the command limits, timeouts and settings in
 //! its tables are the code's defaults (and every shipped config's), the accepted angle ranges
-//! and the order of the acceptance checks are what `Command::validate` and `CommandGate` do,
+//! and the order of the acceptance checks are what `Command::validate` and `Arbiter` do,
 //! each documented counter exists under its documented names, and an episode starts stale
 //! (the lifecycle, on the fake clock). Facts only, no wall-clock time.
 
@@ -12,12 +12,13 @@ mod rig;
 use std::collections::BTreeSet;
 use std::sync::atomic::AtomicBool;
 
+use bilateral::arbiter::{Counters, DropCounter, MAX_SEQ_WINDOW};
 use bilateral::{
-    Command, CommandError, CommandFrame, Flags, Method, Mode, SafetyLimits, StalenessAction,
+    Arbiter, Command, CommandError, CommandFrame, Flags, Method, Mode, Rejection, SafetyLimits,
+    StalenessAction,
 };
 use daemon::config::{DaemonConfig, ModeName};
 use daemon::control::{CommandState, LoopStatus};
-use daemon::watchdog::{CommandGate, GateCounters, MAX_SEQ_WINDOW, Rejection};
 use doc::{int, key_value, name, number, range, section, spans, table};
 use dynamics::{JointLimits, Vector3};
 
@@ -180,7 +181,7 @@ fn the_timing_and_acceptance_settings_are_the_config_defaults() {
 // ---------------------------------------------------------------------------------------
 // Acceptance checks and counters
 
-fn gate_counter(c: &GateCounters, name: &str) -> u64 {
+fn gate_counter(c: &Counters, name: &str) -> u64 {
     match name {
         "dropped_invalid" => c.dropped_invalid,
         "dropped_episode" => c.dropped_episode,
@@ -194,7 +195,7 @@ fn gate_counter(c: &GateCounters, name: &str) -> u64 {
 fn the_acceptance_checks_run_in_the_documented_order_and_feed_the_documented_counters() {
     const MS: u64 = 1_000_000;
     let c = DaemonConfig::default();
-    let mut gate = CommandGate::new(c.controller.safety, c.staleness(), c.watchdog.seq_window);
+    let mut gate = Arbiter::new(c.controller.safety, c.staleness(), c.watchdog.seq_window);
     gate.new_episode(0);
     assert_eq!(gate.episode(), 1, "the first episode is 1");
     let good = |seq: u64| {
@@ -231,10 +232,13 @@ fn the_acceptance_checks_run_in_the_documented_order_and_feed_the_documented_cou
         let why = gate.offer(&failing_from(k + 1)).unwrap_err();
         let after = *gate.counters();
         assert_eq!(gate_counter(&after, counter), gate_counter(&before, counter) + 1, "{counter}");
-        let total = |c: &GateCounters| {
+        let total = |c: &Counters| {
             c.dropped_invalid + c.dropped_episode + c.dropped_unknown_seq + c.dropped_old_seq
         };
         assert_eq!(total(&after), total(&before) + 1, "one counter per frame");
+        assert_eq!(why.counter().name(), counter, "the rejection names its counter");
+        let which: DropCounter = why.counter();
+        assert_eq!(after.dropped(which), gate_counter(&after, counter));
         assert!(spans(&row[3]).contains(&why.name()), "check {}: reason {}", k + 1, why.name());
     }
     let invalid_reasons = [

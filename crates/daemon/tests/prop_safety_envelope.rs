@@ -1,4 +1,4 @@
-//! The safety envelope as a property (issue 8): the real loop (`RtLoop`, `CommandGate`,
+//! The safety envelope as a property (issue 8): the real loop (`RtLoop`, `Arbiter`,
 //! controller, simulated devices) on a fake clock, driven by a random policy script — per
 //! state frame a good answer (any pose in and near the joint range, velocities and torques up
 //! to their bounds), a bad one (NaN, ±Inf, huge, wrong dims, unknown seq, stale time, wrong

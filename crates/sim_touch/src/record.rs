@@ -71,6 +71,7 @@ fn event_kind(kind: &str) -> EventKind {
         "joint_limit" => EventKind::JointLimit,
         "hold" => EventKind::Hold,
         "stale" => EventKind::Stale,
+        "safe_stop" => EventKind::SafeStop,
         _ => EventKind::Recording,
     }
 }

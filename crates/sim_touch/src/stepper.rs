@@ -5,15 +5,23 @@
 //! `Policy`; `py_bridge::run_batch` steps N trials together for one batched policy call.
 //!
 //! The period order (identical to what `run_trial` always did, so trajectories are bit-equal):
-//! humans act → due commands take effect → control → state frame to the policy (every policy
-//! period) → physics → judge and sink. A command answering the frame of period k takes effect
-//! at period k + max(latency, 1), so it is never needed before the next `advance`.
+//! humans act → due commands arrive → control → state frame to the policy (every policy
+//! period) → physics → judge and sink. A command answering the frame of period k arrives at
+//! period k + max(latency, 1), so it is never needed before the next `advance`.
+//!
+//! Arriving commands go through the daemon's [`Arbiter`] (DESIGN §1: one control system): the
+//! same acceptance checks (validity, episode, seq window) and the same fresh → hold → safe
+//! stop rule by command age, with the daemon's default timeouts (hold beyond 60 ms, safe
+//! stop beyond 1 s). A policy that answers on time (latency ≤ 40 ms at the default 20 ms
+//! period) is always fresh; a late or silent one holds and then safe-stops exactly as under
+//! `bilated run`. Under shared control a stale policy leaves plain 4ch (no safe stop: the
+//! operator drives).
 
 use std::collections::VecDeque;
 
 use bilateral::{
-    BilateralController, Command, CommandFrame, ControllerConfig, Mode, SafetyLimits, StateFrame,
-    StepInput, StepOutput, ValidCommand,
+    Arbiter, BilateralController, CommandFrame, ControllerConfig, Flags, Mode, Rejection,
+    Staleness, StalenessAction, StateFrame, StepInput, StepOutput, Transition, arbiter,
 };
 use dynamics::Vector3;
 
@@ -81,6 +89,17 @@ impl Fnv {
     }
 }
 
+/// Sample time [ns] of a time [s] (what state frames carry).
+fn time_ns(t_s: f64) -> u64 {
+    (t_s * 1e9).round() as u64
+}
+
+/// The daemon's default window of answerable states (`watchdog.seq_window`), widened to cover
+/// the emulated latency (a policy run every period with 20 ms latency answers the 21st-newest).
+fn seq_window(every: u64, latency: u64) -> usize {
+    (latency.div_ceil(every) as usize + 1).clamp(8, arbiter::MAX_SEQ_WINDOW)
+}
+
 fn frame_of(seq: u64, t_s: f64, out: &StepOutput, mode: Mode) -> StateFrame {
     let pack = |e: &dynamics::Estimates| {
         let mut v = [0.0; 9];
@@ -93,7 +112,7 @@ fn frame_of(seq: u64, t_s: f64, out: &StepOutput, mode: Mode) -> StateFrame {
     };
     StateFrame {
         seq,
-        time_ns: (t_s * 1e9).round() as u64,
+        time_ns: time_ns(t_s),
         episode: 0,
         mode: mode.code(),
         flags: out.flags,
@@ -120,7 +139,6 @@ fn judge_input<'a>(world: &World, report: &'a PeriodReport) -> JudgeInput<'a> {
 pub struct Trial {
     scene: Scene,
     ctl: BilateralController,
-    safety: SafetyLimits,
     mode: Mode,
     judge: Judge,
     hash: Fnv,
@@ -131,13 +149,13 @@ pub struct Trial {
     policy_every: Option<u64>,
     latency: u64,
     pending: VecDeque<(u64, CommandFrame)>,
-    active: Option<ValidCommand>,
+    /// Which command drives the slave; `None` without a policy.
+    arbiter: Option<Arbiter>,
     /// The period whose state frame awaits an answer.
     asked_at: Option<u64>,
     seq: u64,
     peak_food_n: f64,
     peak_spoon_n: f64,
-    rejected: u64,
     phases: (Option<OperatorPhase>, PartnerPhase),
     last_report: Option<PeriodReport>,
 }
@@ -168,24 +186,30 @@ impl Trial {
             ctl.set_shared(Some(beta));
         }
         let phases = scene.phases();
+        let policy_every = timing.map(|t| ((t.period_s / PERIOD_S).round() as u64).max(1));
+        let latency = timing.map_or(0, |t| (t.latency_s / PERIOD_S).round() as u64).max(1);
+        let arbiter = policy_every.map(|every| {
+            let window = seq_window(every, latency);
+            let mut a = Arbiter::new(controller.safety, Staleness::default(), window);
+            a.begin_episode(0, 0); // the trial's frames carry episode 0
+            a
+        });
         Ok(Self {
             scene,
             ctl,
-            safety: controller.safety,
             mode,
             judge: Judge::new(WorldGeometry::new(&scenario.world)),
             hash: Fnv(0xCBF2_9CE4_8422_2325),
             n: (scenario.duration_s / PERIOD_S).round() as u64,
             k: 0,
-            policy_every: timing.map(|t| ((t.period_s / PERIOD_S).round() as u64).max(1)),
-            latency: timing.map_or(0, |t| (t.latency_s / PERIOD_S).round() as u64).max(1),
+            policy_every,
+            latency,
             pending: VecDeque::new(),
-            active: None,
+            arbiter,
             asked_at: None,
             seq: 0,
             peak_food_n: 0.0,
             peak_spoon_n: 0.0,
-            rejected: 0,
             phases,
             last_report: None,
         })
@@ -201,9 +225,14 @@ impl Trial {
         self.k
     }
 
+    /// The command arbiter (its counters and state); `None` without a policy.
+    pub fn arbiter(&self) -> Option<&Arbiter> {
+        self.arbiter.as_ref()
+    }
+
     /// Runs periods until one sends the policy a state frame (returned; that period is
-    /// complete) or the trial ends (`None`). An unanswered frame is simply never answered
-    /// (the slave keeps its last valid command, as under a silent policy).
+    /// complete) or the trial ends (`None`). A frame may go unanswered: the arbiter then
+    /// treats the policy as silent (the last command goes stale: hold, then safe stop).
     pub fn advance<'s>(
         &mut self,
         mut sink: Option<&mut (dyn TrialSink + 's)>,
@@ -221,8 +250,21 @@ impl Trial {
     /// The command answering the last frame `advance` returned; it takes effect after the
     /// emulated latency. Ignored when no frame awaits an answer.
     pub fn answer(&mut self, command: CommandFrame) {
+        self.answer_after(command, self.latency);
+    }
+
+    /// Like [`Trial::answer`], but this answer arrives `latency_s` after its state (rounded to
+    /// whole periods, at least one) instead of after the timing's latency: a late answer.
+    pub fn answer_late(&mut self, command: CommandFrame, latency_s: f64) {
+        let periods = (latency_s / PERIOD_S).round();
+        self.answer_after(command, if periods >= 1.0 { periods as u64 } else { 1 });
+    }
+
+    fn answer_after(&mut self, command: CommandFrame, latency: u64) {
         if let Some(k) = self.asked_at.take() {
-            self.pending.push_back((k + self.latency, command));
+            let due = k + latency;
+            let at = self.pending.partition_point(|(d, _)| *d <= due);
+            self.pending.insert(at, (due, command));
         }
     }
 
@@ -232,28 +274,44 @@ impl Trial {
         let t_s = k as f64 * PERIOD_S;
         // 1. The humans perceive and act (their hands are physics inside the world).
         self.scene.humans_act(PERIOD_S);
-        // 2. A command computed `latency` ago takes effect now.
+        // 2. A command computed `latency` ago arrives now; the arbiter picks the command.
         let mut arrived = None;
         while self.pending.front().is_some_and(|(due, _)| *due <= k) {
             let (_, frame) = self.pending.pop_front().expect("checked");
-            match Command::from_frame(&frame).validate(&self.safety) {
-                Ok(c) => self.active = Some(c),
-                Err(e) => {
-                    self.rejected += 1;
-                    if let Some(s) = sink.as_deref_mut() {
-                        s.event(t_s, "frame_dropped", &e.to_string());
-                    }
-                }
+            let verdict = self.arbiter.as_mut().map(|a| a.offer(&frame));
+            if let (Some(Err(why)), Some(s)) = (verdict, sink.as_deref_mut()) {
+                let detail = match why {
+                    Rejection::Invalid(e) => e.to_string(),
+                    other => other.name().to_owned(),
+                };
+                s.event(t_s, "frame_dropped", &detail);
             }
             arrived = Some(frame);
         }
+        let command = match self.arbiter.as_mut().map(|a| a.decide(time_ns(t_s))) {
+            Some(decision) => {
+                if let Some(t) = decision.transition {
+                    self.transition(t_s, t, sink.as_deref_mut());
+                }
+                decision.command
+            }
+            None => None,
+        };
         // 3. Control.
         let (theta_m, theta_s) = self.scene.world.measure();
-        let out = self.ctl.step(StepInput { theta_m, theta_s, command: self.active.as_ref() });
+        let out = self.ctl.step(StepInput { theta_m, theta_s, command: command.as_ref() });
         // 4. The policy sees the state every policy period.
         let state_frame = match self.policy_every {
             Some(every) if k % every == 0 => {
-                let frame = frame_of(self.seq, t_s, &out, self.mode);
+                let mut frame = frame_of(self.seq, t_s, &out, self.ctl.mode());
+                let safe_stop = self.arbiter.as_ref().and_then(Arbiter::state)
+                    == Some(StalenessAction::SafeStop);
+                if safe_stop && matches!(self.mode, Mode::Autonomous(_)) {
+                    frame.flags |= Flags::STALE_COMMAND; // as the daemon's (hold sets it already)
+                }
+                if let Some(a) = &mut self.arbiter {
+                    a.note_state(frame.seq, frame.time_ns);
+                }
                 self.seq += 1;
                 self.asked_at = Some(k);
                 Some(frame)
@@ -294,6 +352,35 @@ impl Trial {
         state_frame
     }
 
+    /// What an arbiter transition does to the controller, and its events (the daemon's).
+    fn transition<'s>(&mut self, t_s: f64, t: Transition, sink: Option<&mut (dyn TrialSink + 's)>) {
+        let Mode::Autonomous(method) = self.mode else {
+            return; // shared control: a stale policy only leaves plain 4ch
+        };
+        if t.leaves_safe_stop() {
+            self.ctl.set_mode(Mode::Autonomous(method));
+        }
+        if matches!(t, Transition::SafeStop { .. }) {
+            self.ctl.set_mode(Mode::SafeStop);
+        }
+        let Some(s) = sink else { return };
+        match t {
+            Transition::Hold { .. } => {
+                let why = "hold: command stale (no fresh answer within the hold timeout); slave holds";
+                s.event(t_s, "stale", why);
+                s.event(t_s, "hold", "slave holds: stale command");
+            }
+            Transition::SafeStop { .. } => {
+                s.event(t_s, "safe_stop", "safe stop: no command within the safe-stop timeout");
+            }
+            Transition::Fresh { resume: true, .. } => {
+                let seq = self.arbiter.as_ref().and_then(Arbiter::last_seq).unwrap_or(0);
+                s.event(t_s, "stale", &format!("fresh: command seq {seq} resumed the slave"));
+            }
+            Transition::Fresh { resume: false, .. } => {}
+        }
+    }
+
     /// Runs what is left (without a policy's answers) and returns the judge's verdict and the
     /// trial's figures; the sink gets the verdict event.
     pub fn finish<'s>(mut self, mut sink: Option<&mut (dyn TrialSink + 's)>) -> TrialSummary {
@@ -314,7 +401,7 @@ impl Trial {
             peak_spoon_plate_n: self.peak_spoon_n,
             hash: self.hash.0,
             samples: self.n,
-            rejected_commands: self.rejected,
+            rejected_commands: self.arbiter.as_ref().map_or(0, |a| a.counters().dropped_total()),
             partner_transport_s: self.scene.partner_transport_s(),
         }
     }

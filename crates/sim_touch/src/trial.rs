@@ -109,7 +109,7 @@ pub struct TrialSummary {
     pub hash: u64,
     /// 1 ms samples simulated.
     pub samples: u64,
-    /// Policy commands rejected by validation.
+    /// Policy commands the arbiter dropped (invalid, wrong episode, unknown or old seq).
     pub rejected_commands: u64,
     /// The partner's transport duration in this trial [s].
     pub partner_transport_s: f64,

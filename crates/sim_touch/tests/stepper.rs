@@ -1,6 +1,7 @@
 //! `Trial`, the trial that pauses at every policy period: driven by hand it is `run_trial`
-//! bit for bit, trials stepped side by side do not affect each other, and a frame that is
-//! never answered leaves the slave on its last command.
+//! bit for bit, trials stepped side by side do not affect each other, and a policy that never
+//! answers makes the slave hold, then safe-stop (the daemon's arbiter; its transitions are
+//! compared with the daemon's in `crates/daemon/tests/arbiter_both_paths.rs`).
 
 mod common;
 use bilateral::{ControllerConfig, Method, Mode};
@@ -71,7 +72,7 @@ fn trials_stepped_side_by_side_are_independent() {
 }
 
 #[test]
-fn unanswered_frames_leave_the_slave_holding_and_stray_answers_are_ignored() {
+fn unanswered_frames_hold_then_safe_stop_the_slave_and_stray_answers_are_ignored() {
     let s = scenario("salad1", "");
     let cfg = ControllerConfig::default();
     let mut silent = Trial::new(&s, autonomous(), 3, &cfg).unwrap();
@@ -83,6 +84,17 @@ fn unanswered_frames_leave_the_slave_holding_and_stray_answers_are_ignored() {
     assert_eq!(frames, 350);
     assert!(!held.verdict.success, "nobody serves the food");
     assert_eq!(held.rejected_commands, 0, "no command arrived, none was rejected");
+    // What it did, frame by frame (the same trial again, its arbiter read before `finish`):
+    let mut silent = Trial::new(&s, autonomous(), 3, &cfg).unwrap();
+    let mut modes = Vec::new();
+    while let Some(frame) = silent.advance(None) {
+        modes.push(frame.mode);
+    }
+    assert!(modes[..=50].iter().all(|&m| m == Mode::Autonomous(Method::Sm4ch).code()), "hold");
+    assert!(modes[51..].iter().all(|&m| m == Mode::SafeStop.code()), "safe stop after 1 s");
+    let c = silent.arbiter().unwrap().counters();
+    assert_eq!((c.received, c.stale_holds, c.stale_safe_stops), (0, 0, 1));
+    assert_eq!(silent.finish(None), held, "deterministic");
     // A teleoperated trial never asks; an answer without a question changes nothing.
     let mut teleop = Trial::new(&s, DriveSpec::Teleop(Mode::Teleop4ch), 3, &cfg).unwrap();
     teleop.answer(bilateral::CommandFrame {

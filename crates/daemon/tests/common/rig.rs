@@ -7,14 +7,13 @@ use std::collections::VecDeque;
 use std::rc::Rc;
 use std::sync::Arc;
 
-use bilateral::{BilateralController, CommandFrame, StateFrame};
+use bilateral::{Arbiter, BilateralController, CommandFrame, StateFrame};
 use daemon::backend::DeviceBackend;
 use daemon::clock::FakeClock;
 use daemon::config::{DaemonConfig, ModeName};
 use daemon::events;
 use daemon::ipc::PolicyIo;
 use daemon::rt_loop::{LoopSettings, LoopShared, MailboxClient, RtLoop, mailbox};
-use daemon::watchdog::CommandGate;
 use recorder::RecordSink;
 
 /// Answers each state with `target` (or with nothing while `silent`).
@@ -125,6 +124,20 @@ pub fn rig_with_backend(
     configure: impl FnOnce(&mut DaemonConfig),
     wrap: impl FnOnce(Box<dyn DeviceBackend>) -> Box<dyn DeviceBackend>,
 ) -> Rig {
+    rig_on_clock(mode, target, sink, slow, |_| io, configure, wrap)
+}
+
+/// Like [`rig_with_backend`], with the policy I/O made from the rig's fake clock (a client
+/// that answers at scheduled times).
+pub fn rig_on_clock(
+    mode: ModeName,
+    target: [f64; 3],
+    sink: Option<RecordSink>,
+    slow: Option<(u64, u64)>,
+    io_for: impl FnOnce(&FakeClock) -> Option<Box<dyn PolicyIo>>,
+    configure: impl FnOnce(&mut DaemonConfig),
+    wrap: impl FnOnce(Box<dyn DeviceBackend>) -> Box<dyn DeviceBackend>,
+) -> Rig {
     let mut config = DaemonConfig::default();
     config.control.mode = mode;
     configure(&mut config);
@@ -142,11 +155,11 @@ pub fn rig_with_backend(
     )
     .unwrap();
     controller.warm_start_gravity();
-    let gate =
-        CommandGate::new(config.controller.safety, config.staleness(), config.watchdog.seq_window);
+    let arbiter =
+        Arbiter::new(config.controller.safety, config.staleness(), config.watchdog.seq_window);
     let silent = Rc::new(RefCell::new(false));
     let published = Rc::new(RefCell::new(Vec::with_capacity(1000)));
-    let io = io.unwrap_or_else(|| {
+    let io = io_for(&clock).unwrap_or_else(|| {
         Box::new(ScriptedPolicy {
             target,
             silent: Rc::clone(&silent),
@@ -170,7 +183,7 @@ pub fn rig_with_backend(
         settings,
         backend,
         controller,
-        gate,
+        arbiter,
         io,
         Some(mb),
         pool,
