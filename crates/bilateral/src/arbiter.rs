@@ -117,7 +117,10 @@ pub struct Counters {
 impl Counters {
     /// The sum of the four drop counters.
     pub fn dropped_total(&self) -> u64 {
-        self.dropped_invalid + self.dropped_unknown_seq + self.dropped_old_seq + self.dropped_episode
+        self.dropped_invalid
+            + self.dropped_unknown_seq
+            + self.dropped_old_seq
+            + self.dropped_episode
     }
 
     /// The drop counter `which`.

@@ -345,7 +345,13 @@ impl RtLoop {
         }
         match t {
             Transition::Hold { .. } => {
-                self.event(t_ns, EventKind::Stale, format_args!("hold: command stale (no fresh answer within the hold timeout); slave holds"));
+                self.event(
+                    t_ns,
+                    EventKind::Stale,
+                    format_args!(
+                        "hold: command stale (no fresh answer within the hold timeout); slave holds"
+                    ),
+                );
                 self.event(t_ns, EventKind::Hold, format_args!("slave holds: stale command"));
             }
             Transition::SafeStop { .. } => {

@@ -366,7 +366,8 @@ impl Trial {
         let Some(s) = sink else { return };
         match t {
             Transition::Hold { .. } => {
-                let why = "hold: command stale (no fresh answer within the hold timeout); slave holds";
+                let why =
+                    "hold: command stale (no fresh answer within the hold timeout); slave holds";
                 s.event(t_s, "stale", why);
                 s.event(t_s, "hold", "slave holds: stale command");
             }
