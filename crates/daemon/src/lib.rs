@@ -1,7 +1,7 @@
 //! `daemon`: the library behind `bilated`, the real-time process of bilate. It owns the 1 kHz
 //! loop on an absolute-deadline timer ([`rt_loop`]), the injected clock ([`clock`]), the
 //! typed TOML configuration ([`config`]), the policy services' I/O thread ([`io_thread`]),
-//! the command watchdog ([`watchdog`]), timing statistics ([`stats`]), systemd notification
+//! timing statistics ([`stats`]), systemd notification
 //! ([`notify`]), real-time set-up ([`rt`]), signal handling ([`signals`]), the device
 //! backends ([`backend`]) and file and shared-memory access ([`access`]); the subcommands
 //! live in `cmd_*` modules of the binary. The iceoryx2 services, their ports and payloads
@@ -21,4 +21,3 @@ pub mod rt_loop;
 pub mod signals;
 pub mod stats;
 pub mod supervisor;
-pub mod watchdog;
