@@ -25,7 +25,7 @@ epochs = 1
 remedies = ["residual", "dagger"]
 dagger_betas = [0.5]
 dagger_trials_per_food = 1
-dagger_epochs = 1
+dagger_epochs = 2
 [eval]
 conditions = ["salad1", "plate-high-pingpong"]
 trials = 1
