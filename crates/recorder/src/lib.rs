@@ -18,6 +18,7 @@ pub mod decode;
 pub mod descriptor;
 pub mod encode;
 mod json;
+mod mcap_file;
 pub mod output;
 pub mod proto;
 pub mod proto_decode;

@@ -1,15 +1,12 @@
 //! [`McapSink`]: the synchronous MCAP writer (encode, chunk, compress, rotate).
 
-use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use mcap::records::{MessageHeader, Metadata};
-use mcap::write::NoSeek;
-use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
+use mcap::McapError;
 use serde::Serialize;
 use thiserror::Error;
 
@@ -19,6 +16,7 @@ use crate::config::{
     SCENARIO_ATTACHMENT, TOML_MEDIA_TYPE,
 };
 use crate::encode::BodyEncoder;
+use crate::mcap_file::{ChunkOptions, McapFile};
 use crate::output::{CountingWriter, Opener, file_opener, rotated_path};
 use crate::types::Record;
 
@@ -163,7 +161,7 @@ impl FinishError {
     }
 }
 
-type McapWriter = Writer<NoSeek<CountingWriter>>;
+type McapWriter = McapFile<CountingWriter>;
 
 /// One open output file.
 struct OpenFile {
@@ -285,13 +283,7 @@ impl McapSink {
         let file = current.as_mut().expect("an open file unless failed");
         let result = encoder.for_each_message(record, |topic, body| {
             let i = topic.index();
-            let header = MessageHeader {
-                channel_id: file.channel_ids[i],
-                sequence: sequences[i],
-                log_time: t_ns,
-                publish_time: t_ns,
-            };
-            file.writer.write_to_known_channel(&header, body)?;
+            file.writer.write_message(file.channel_ids[i], sequences[i], t_ns, t_ns, body)?;
             sequences[i] = sequences[i].wrapping_add(1);
             messages_per_topic[i] += 1;
             file.messages += 1;
@@ -434,11 +426,11 @@ impl McapSink {
             .map_err(|source| OpenError::Create { path: path.clone(), source })?;
         let (counting, bytes) = CountingWriter::new(out);
         let header = |source| OpenError::Header { path: path.clone(), source };
-        let mut writer =
-            write_options(&self.config).create(NoSeek::new(counting)).map_err(header)?;
+        let mut writer = McapFile::create(counting, chunk_options(&self.config), LIBRARY)
+            .map_err(|e| header(McapError::Io(e)))?;
         let encoding = self.config.encoding;
         write_preamble(&mut writer, &self.metadata, &self.metadata_map, encoding)
-            .map_err(header)
+            .map_err(|e| header(McapError::Io(e)))
             .map(|channel_ids| OpenFile {
                 path: path.clone(),
                 writer,
@@ -450,18 +442,25 @@ impl McapSink {
     }
 }
 
-fn write_options(config: &RecorderConfig) -> WriteOptions {
-    WriteOptions::new()
-        .compression(config.compress.then_some(Compression::Zstd))
-        .compression_level(config.zstd_level)
-        // Compress on the writer's own thread; no zstd worker threads next to a real-time loop.
-        .compression_threads(0)
-        .chunk_size(Some(config.chunk_size_bytes))
-        // Assemble each chunk in memory and write it whole (no seeking back to patch headers).
-        .disable_seeking(true)
-        // No message index records: optional in MCAP (readers decompress the chunk instead),
-        // uncompressed 16 bytes per message, so at 6 messages per ms a third of the file.
-        .emit_message_indexes(false)
+impl Drop for McapSink {
+    /// A sink dropped without [`finish`](McapSink::finish) still closes its file with the
+    /// summary section (errors are lost).
+    fn drop(&mut self) {
+        if let Some(file) = self.current.take() {
+            let _ = close(file);
+        }
+    }
+}
+
+/// The header record's library field.
+const LIBRARY: &str = concat!("bilate-recorder/", env!("CARGO_PKG_VERSION"));
+
+fn chunk_options(config: &RecorderConfig) -> ChunkOptions {
+    ChunkOptions {
+        chunk_size_bytes: config.chunk_size_bytes,
+        compress: config.compress,
+        zstd_level: i32::try_from(config.zstd_level).unwrap_or(i32::MAX),
+    }
 }
 
 /// Metadata, attachments, schemas and channels; returns the channel id of every topic.
@@ -470,27 +469,18 @@ fn write_preamble(
     metadata: &RunMetadata,
     map: &BTreeMap<String, String>,
     encoding: Encoding,
-) -> Result<[u16; Topic::COUNT], McapError> {
-    writer
-        .write_metadata(&Metadata { name: RUN_METADATA_NAME.to_owned(), metadata: map.clone() })?;
+) -> std::io::Result<[u16; Topic::COUNT]> {
+    writer.write_metadata(RUN_METADATA_NAME, map)?;
     for (name, text) in
         [(SCENARIO_ATTACHMENT, &metadata.scenario_toml), (CONFIG_ATTACHMENT, &metadata.config_toml)]
     {
-        writer.attach(&Attachment {
-            log_time: 0,
-            create_time: 0,
-            name: name.to_owned(),
-            media_type: TOML_MEDIA_TYPE.to_owned(),
-            data: Cow::Borrowed(text.as_bytes()),
-        })?;
+        writer.attach(name, TOML_MEDIA_TYPE, text.as_bytes())?;
     }
     let mut ids = [0u16; Topic::COUNT];
-    let no_metadata = BTreeMap::new();
     for topic in Topic::ALL {
         let (message_encoding, schema_encoding, schema_data) = topic.schema(encoding);
         let schema_id = writer.add_schema(topic.schema_name(), schema_encoding, schema_data)?;
-        ids[topic.index()] =
-            writer.add_channel(schema_id, topic.name(), message_encoding, &no_metadata)?;
+        ids[topic.index()] = writer.add_channel(schema_id, topic.name(), message_encoding)?;
     }
     Ok(ids)
 }
@@ -503,7 +493,7 @@ enum CloseError {
 /// Writes the summary section and footer, then flushes. On error the file is salvaged.
 fn close(mut file: OpenFile) -> Result<FileSummary, (FileSummary, CloseError)> {
     if let Err(e) = file.writer.finish() {
-        return Err((salvage(file), CloseError::Mcap(e)));
+        return Err((salvage(file), CloseError::Mcap(McapError::Io(e))));
     }
     let summary = file.summary(true);
     let mut out = file.writer.into_inner();
