@@ -53,7 +53,8 @@ def still_model(folder: Path) -> Path:
 def trained_model(root: Path) -> Path:
     """A paper-size SM-4CH model (root/model) trained for 2 epochs on one demonstration."""
     from bilate.collect import CollectConfig, collect
-    from bilate.train import TrainConfig, train
+    from bilate.train import train
+    from bilate.train_config import TrainConfig
 
     collect(
         CollectConfig(

@@ -123,7 +123,8 @@ def run_job(job: Job) -> dict:
                 n += 1
         return {"trials": n}
     if job.kind == "train":
-        from bilate.train import TrainConfig, train
+        from bilate.train import train
+        from bilate.train_config import TrainConfig
 
         config = TrainConfig(
             method=a["method"],

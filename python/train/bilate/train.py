@@ -24,20 +24,20 @@ training runs as DDP (backend gloo on CPU, nccl on CUDA, one GPU per local rank)
 process takes its shard of every epoch's order, `batch_size` stays the global batch (each
 process takes ceil(batch_size / world_size) sequences per step), losses are all-reduced, and
 only rank 0 validates, shows progress and writes the model.
+
+This module holds the loop; the settings are `bilate.train_config.TrainConfig`, the torchrun
+context and device `bilate.distributed`, the model folder `bilate.train_output`.
 """
 
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import os
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Iterator
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -49,196 +49,11 @@ from tqdm import tqdm
 
 from bilate import __version__
 from bilate.dataset import Split, TrialSet, load_dataset
-from bilate.dataset_config import TARGETS, DatasetConfig
-from bilate.export import LoadedModel, ModelHeader, export_model, load_model
-from bilate.methods import parse_method
-from bilate.models import LstmModel, ModelConfig, ModelConfigError
-from bilate.normalizer import NORMALIZATIONS
-
-DEVICES: tuple[str, ...] = ("auto", "cpu", "cuda")
-"""Accepted `TrainConfig.device` values."""
-
-
-class TrainError(Exception):
-    """A run that cannot start or finish (bad config, output exists, NaN loss); one line."""
-
-    def __init__(self, message: str) -> None:
-        super().__init__(" ".join(str(message).split()))
-
-
-class TrainConfigError(TrainError, ValueError):
-    """An invalid `TrainConfig`."""
-
-
-def _check_int(name: str, value: Any, low: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise TrainConfigError(f"{name} must be an int >= {low}, got {value!r}")
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """One training run (paper values by default)."""
-
-    method: str
-    """"sm-4ch", "ss-4ch" or "sm-wo-force" (input/target, see `bilate.methods`)."""
-    target: str = "absolute"
-    """"absolute" (paper) or "residual" (DESIGN §5): what the network predicts."""
-    epochs: int = 1000
-    """Passes over the training sequences (paper: 1000); with `patience`, the most."""
-    patience: int = 0
-    """Stop once the validation loss has not improved for this many epochs, and keep the
-    weights of the epoch with the lowest validation loss (0: run every epoch and keep the
-    last, the paper). Needs validation trials (`val_fraction` > 0)."""
-    batch_size: int = 100
-    """Sequences per optimiser step, over all processes (paper: 100)."""
-    lr: float = 1e-3
-    """Adam learning rate."""
-    seed: int = 0
-    """Seeds the weights, the epoch order and the train/validation split."""
-    device: str = "auto"
-    """"auto" (CUDA when available), "cpu" or "cuda"."""
-    val_fraction: float = 0.2
-    """Fraction of whole trials held out for validation, in [0, 1)."""
-    all_phases: bool = True
-    """Every 1 kHz phase offset of a trial is an extra sequence (20 per trial)."""
-    normalization: str = "minmax"
-    """"minmax" (training data to [-1, 1], paper) or "zscore"."""
-    hidden_size: int = 50
-    """LSTM units per layer (paper: 50)."""
-    num_layers: int = 2
-    """LSTM layers (paper: 2)."""
-    input_noise: float = 0.0
-    """Standard deviation of Gaussian noise added to the normalised inputs of every training
-    batch (0: none, the paper). A departure from the paper, one of the remedies for
-    closed-loop drift the experiment compares (DESIGN §5); seeded by `seed` and the epoch."""
-    threads: int = 1
-    """CPU threads torch uses during the run (restored after); 0 keeps torch's setting.
-    One is fastest for this model: its per-step matrices are small, so more threads add
-    synchronisation, not speed (bench/train_throughput.py: 7 s vs 40 s per paper-size epoch
-    on a shared 2-core VM). Under torchrun each process is one of the workers."""
-    init: str = ""
-    """Model folder to start from: its weights and its normalisation (so the weights keep
-    their meaning on the new data); its method, target and size must match this run's.
-    Fine-tuning, e.g. the DAgger rounds (docs/experiment.md). Empty: fresh weights seeded by
-    `seed` and a normalisation fitted on the training trials (the paper)."""
-
-    def __post_init__(self) -> None:
-        parse_method(self.method, TrainConfigError)
-        if self.target not in TARGETS:
-            raise TrainConfigError(
-                f"unknown target {self.target!r} (expected one of {', '.join(TARGETS)})"
-            )
-        if self.device not in DEVICES:
-            raise TrainConfigError(
-                f"unknown device {self.device!r} (expected one of {', '.join(DEVICES)})"
-            )
-        if self.normalization not in NORMALIZATIONS:
-            raise TrainConfigError(f"unknown normalization {self.normalization!r}")
-        _check_int("epochs", self.epochs, 1)
-        _check_int("patience", self.patience, 0)
-        if self.patience > 0 and self.val_fraction == 0:
-            raise TrainConfigError("patience needs validation trials (val_fraction > 0)")
-        _check_int("batch_size", self.batch_size, 1)
-        _check_int("seed", self.seed, 0)
-        _check_int("threads", self.threads, 0)
-        if isinstance(self.lr, bool) or not isinstance(self.lr, int | float):
-            raise TrainConfigError(f"lr must be a number, got {self.lr!r}")
-        if not math.isfinite(self.lr) or self.lr <= 0:
-            raise TrainConfigError(f"lr must be positive and finite, got {self.lr!r}")
-        if isinstance(self.val_fraction, bool) or not isinstance(self.val_fraction, int | float):
-            raise TrainConfigError(f"val_fraction must be a number, got {self.val_fraction!r}")
-        if not 0 <= self.val_fraction < 1:
-            raise TrainConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction!r}")
-        if isinstance(self.input_noise, bool) or not isinstance(self.input_noise, int | float):
-            raise TrainConfigError(f"input_noise must be a number, got {self.input_noise!r}")
-        if not math.isfinite(self.input_noise) or self.input_noise < 0:
-            raise TrainConfigError(f"input_noise must be >= 0 and finite, got {self.input_noise!r}")
-        if not isinstance(self.all_phases, bool):
-            raise TrainConfigError(f"all_phases must be a bool, got {self.all_phases!r}")
-        if not isinstance(self.init, str):
-            raise TrainConfigError(f"init must be a model folder path, got {self.init!r}")
-        try:
-            self.model_config()
-        except ModelConfigError as exc:
-            raise TrainConfigError(str(exc)) from None
-
-    def dataset_config(self) -> DatasetConfig:
-        """The dataset settings this run implies."""
-        return DatasetConfig(
-            method=self.method,
-            target=self.target,
-            all_phases=self.all_phases,
-            normalization=self.normalization,
-            val_fraction=self.val_fraction,
-            seed=self.seed,
-        )
-
-    def model_config(self) -> ModelConfig:
-        """The network this run trains."""
-        return ModelConfig.for_method(self.method, self.hidden_size, self.num_layers)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-able form."""
-        return asdict(self)
-
-
-@dataclass(frozen=True)
-class DistContext:
-    """Where this process sits in a (torchrun) job; world_size 1 when started alone."""
-
-    rank: int = 0
-    """Global rank."""
-    world_size: int = 1
-    """Number of processes."""
-    local_rank: int = 0
-    """Rank on this machine (picks the GPU)."""
-
-    @property
-    def is_main(self) -> bool:
-        """Rank 0: validates, shows progress, writes the model."""
-        return self.rank == 0
-
-    @property
-    def distributed(self) -> bool:
-        """More than one process: DDP."""
-        return self.world_size > 1
-
-
-def dist_from_env(env: dict[str, str] | None = None) -> DistContext:
-    """The DistContext from torchrun's RANK / WORLD_SIZE / LOCAL_RANK (absent: single process)."""
-    env = dict(os.environ) if env is None else env
-    if "WORLD_SIZE" not in env or "RANK" not in env:
-        return DistContext()
-    try:
-        ctx = DistContext(
-            rank=int(env["RANK"]),
-            world_size=int(env["WORLD_SIZE"]),
-            local_rank=int(env.get("LOCAL_RANK", "0")),
-        )
-    except ValueError:
-        raise TrainConfigError(
-            f"bad torchrun environment RANK={env.get('RANK')!r} "
-            f"WORLD_SIZE={env.get('WORLD_SIZE')!r} LOCAL_RANK={env.get('LOCAL_RANK')!r}"
-        ) from None
-    if ctx.world_size < 1 or not 0 <= ctx.rank < ctx.world_size or ctx.local_rank < 0:
-        raise TrainConfigError(f"inconsistent torchrun environment {ctx}")
-    return ctx
-
-
-def resolve_device(device: str, ctx: DistContext) -> torch.device:
-    """ "auto" → CUDA when available, else CPU; under DDP on CUDA, the GPU of the local rank."""
-    if device == "auto":
-        device = "cuda" if torch.cuda.is_available() else "cpu"
-    if device == "cuda":
-        if not torch.cuda.is_available():
-            raise TrainConfigError("device cuda requested but CUDA is not available")
-        index = ctx.local_rank if ctx.distributed else 0
-        if index >= torch.cuda.device_count():
-            raise TrainConfigError(
-                f"local rank {index} has no GPU ({torch.cuda.device_count()} visible)"
-            )
-        return torch.device("cuda", index)
-    return torch.device("cpu")
+from bilate.distributed import DistContext, dist_from_env, resolve_device
+from bilate.export import LoadedModel, ModelHeader, load_model
+from bilate.models import LstmModel
+from bilate.train_config import TrainConfig, TrainError
+from bilate.train_output import check_out, training_summary, write_model_dir
 
 
 @dataclass
@@ -309,16 +124,6 @@ def _deterministic(enabled: bool) -> Iterator[None]:
         torch.use_deterministic_algorithms(previous)
 
 
-def _check_out(out: Path, overwrite: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise TrainError(f"{out}: output exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not overwrite:
-        raise TrainError(f"{out}: output folder exists and is not empty (use --overwrite)")
-    parent = next((p for p in out.absolute().parents if p.exists()), None)
-    if parent is not None and not parent.is_dir():
-        raise TrainError(f"{parent}: is not a folder; cannot create the output {out}")
-
-
 def _split_to(split: Split, device: torch.device) -> tuple[torch.Tensor, ...]:
     mask = split.mask.to(torch.float32).unsqueeze(-1)
     return (
@@ -344,65 +149,6 @@ def _evaluate(model: LstmModel, tensors: tuple[torch.Tensor, ...], batch: int) -
     return total / max(weight, 1.0)
 
 
-def plot_losses(history: list[dict[str, Any]], path: Path, title: str) -> None:
-    """Loss curves (log scale) as a PNG, with matplotlib's Agg canvas (no display needed)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(6.4, 4.0), dpi=100)
-    FigureCanvasAgg(fig)
-    ax = fig.subplots()
-    epochs = [h["epoch"] for h in history]
-    ax.plot(epochs, [h["train_loss"] for h in history], label="train")
-    val = [(h["epoch"], h["val_loss"]) for h in history if h["val_loss"] is not None]
-    if val:
-        ax.plot([e for e, _ in val], [v for _, v in val], label="validation")
-    ax.set_yscale("log")
-    ax.set_xlabel("epoch")
-    ax.set_ylabel("MSE (normalised)")
-    ax.set_title(title)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path)
-
-
-def _write_model_dir(
-    out: Path,
-    overwrite: bool,
-    model: LstmModel,
-    header: ModelHeader,
-    resolved: dict[str, Any],
-    history: list[dict[str, Any]],
-) -> None:
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    except OSError as exc:
-        raise TrainError(f"{out}: cannot create the output ({exc})") from None
-    try:
-        os.chmod(tmp, 0o755)  # mkdtemp creates 0700
-        export_model(model, header, tmp)
-        (tmp / "train_config.json").write_text(json.dumps(resolved, indent=2) + "\n")
-        (tmp / "history.json").write_text(json.dumps(history, indent=1) + "\n")
-        plot_losses(history, tmp / "loss.png", f"{header.method} ({header.target})")
-        old = None
-        if out.exists():
-            if any(out.iterdir()) and not overwrite:
-                raise TrainError(f"{out}: output folder appeared during training; not replaced")
-            old = out.parent / f".{out.name}.old-{os.getpid()}"
-            os.rename(out, old)
-        os.rename(tmp, out)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except OSError as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise TrainError(f"{out}: cannot write the model ({exc})") from None
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-
-
 def train(
     data_dir: str | os.PathLike[str],
     out_dir: str | os.PathLike[str],
@@ -420,7 +166,7 @@ def train(
     ctx = dist_from_env()
     out = Path(out_dir)
     if ctx.is_main:
-        _check_out(out, overwrite)
+        check_out(out, overwrite)
     device = resolve_device(config.device, ctx)
     started_group = False
     if ctx.distributed and not dist.is_initialized():
@@ -533,7 +279,7 @@ def _train(
             dist.barrier()
         return TrainResult(out=None, history=history)
 
-    summary = _summary(data, config, ctx, device, history, time.monotonic() - t0)
+    summary = training_summary(data, config, ctx, device, history, time.monotonic() - t0)
     header = ModelHeader(
         method=config.method,
         target=config.target,
@@ -558,7 +304,7 @@ def _train(
     }
     model.to("cpu")
     try:
-        _write_model_dir(out, overwrite, model, header, resolved, history)
+        write_model_dir(out, overwrite, model, header, resolved, history)
     finally:
         if ctx.distributed:
             dist.barrier()
@@ -597,38 +343,3 @@ def _early_stop(
         dist.broadcast(flag, 0)
         stop = bool(flag.item())
     return stop
-
-
-def _summary(
-    data: TrialSet,
-    config: TrainConfig,
-    ctx: DistContext,
-    device: torch.device,
-    history: list[dict[str, Any]],
-    wall_s: float,
-) -> dict[str, Any]:
-    vals = [(h["val_loss"], h["epoch"]) for h in history if h["val_loss"] is not None]
-    best = min(vals) if vals else (None, None)
-    return {
-        "epochs": config.epochs,
-        "epochs_run": len(history),
-        "patience": config.patience,
-        "batch_size": config.batch_size,
-        "lr": config.lr,
-        "seed": config.seed,
-        "init": config.init,
-        "device": str(device),
-        "world_size": ctx.world_size,
-        "final_train_loss": history[-1]["train_loss"],
-        "final_val_loss": history[-1]["val_loss"],
-        "best_val_loss": best[0],
-        "best_val_epoch": best[1],
-        "train_sequences": len(data.train),
-        "val_sequences": len(data.val),
-        "train_trials": data.train.trials,
-        "val_trials": data.val.trials,
-        "data": str(data.folder),
-        "dataset": data.config.to_dict(),
-        "wall_time_s": round(wall_s, 3),
-        "torch_version": torch.__version__,
-    }

@@ -14,7 +14,8 @@ import pytest
 from bilate.collect import CollectConfig, collect
 from bilate.evaluate import EvalConfig, EvalError, evaluate
 from bilate.results import EvalResult
-from bilate.train import TrainConfig, train
+from bilate.train import train
+from bilate.train_config import TrainConfig
 
 
 @pytest.fixture(scope="module")

@@ -14,16 +14,11 @@ import torch
 from conftest import write_trial
 
 from bilate import train as train_module
+from bilate import train_output
+from bilate.distributed import DistContext, dist_from_env
 from bilate.export import load_model
-from bilate.train import (
-    DistContext,
-    TrainConfig,
-    TrainConfigError,
-    TrainError,
-    dist_from_env,
-    masked_mse,
-    train,
-)
+from bilate.train import masked_mse, train
+from bilate.train_config import TrainConfig, TrainConfigError, TrainError
 
 # Trial lengths [samples]: unequal, so the training split is padded and the loss masked.
 LENGTHS = (1500, 1500, 1200, 1000)
@@ -161,7 +156,7 @@ def test_a_failure_while_writing_leaves_no_model_folder(
     def broken_plot(*args: object) -> None:
         raise OSError("disk full")
 
-    monkeypatch.setattr(train_module, "plot_losses", broken_plot)
+    monkeypatch.setattr(train_output, "plot_losses", broken_plot)
     with pytest.raises(TrainError, match=r"cannot write the model.*disk full"):
         train(demos, tmp_path / "model", small(epochs=1), progress=False)
     assert list(tmp_path.iterdir()) == []

@@ -45,7 +45,8 @@ def _trial(scenario: str, seed: int, r: dict) -> dict:
 
 def train_model(work: Path) -> None:
     from bilate.collect import CollectConfig, collect
-    from bilate.train import TrainConfig, train
+    from bilate.train import train
+    from bilate.train_config import TrainConfig
 
     demos = work / "demos"
     config = CollectConfig(
