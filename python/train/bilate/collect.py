@@ -35,7 +35,8 @@ class CollectConfig:
     out: Path
     """Folder for the kept trials (created; must not already hold trials)."""
     foods: tuple[str, ...] = TRAINED_FOODS
-    """Foods (scenario file stems in `scenarios`); the paper's four trained foods."""
+    """Foods (scenario file stems in `scenarios`); by default the paper's four trained foods
+    (on the command line a comma-separated list, or `trained` for those four)."""
     trials_per_food: int = 20
     """Successful trials to keep per food (paper: 20)."""
     max_attempts_per_food: int = 200

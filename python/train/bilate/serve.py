@@ -33,6 +33,10 @@ class ServeError(Exception):
     """Bad policy-host input (one line, exit code 2)."""
 
 
+BACKENDS: tuple[str, ...] = ("torch", "native")
+"""Inference backends of the host, the default first."""
+
+
 @dataclass
 class ServeConfig:
     """What to serve."""
@@ -50,7 +54,7 @@ class ServeConfig:
     """Stop after answering this many frames (0: until SIGTERM/SIGINT)."""
 
     def __post_init__(self) -> None:
-        if self.backend not in ("torch", "native"):
+        if self.backend not in BACKENDS:
             raise ServeError(f"backend must be torch or native, got '{self.backend}'")
         if not self.prefix or any(c.isspace() for c in self.prefix):
             raise ServeError(f"prefix must be non-empty without spaces, got '{self.prefix}'")
