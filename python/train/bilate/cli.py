@@ -67,7 +67,7 @@ def _is_input_error(exc: Exception) -> bool:
         ("bilate.evaluate", "EvalError"),
         ("bilate.serve", "ServeError"),
         ("bilate.protocol", "ProtocolError"),
-        ("bilate.experiment", "ExperimentError"),
+        ("bilate.experiment_plan", "ExperimentError"),
         ("bilate.show", "ShowError"),
     ):
         loaded = sys.modules.get(module)

@@ -281,7 +281,7 @@ def _experiment_options(parser: argparse.ArgumentParser) -> None:
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
     from bilate.experiment import ExperimentConfig, run_experiment
-    from bilate.report import table_markdown
+    from bilate.report_text import table_markdown
 
     if args.quick and args.protocol:
         raise UsageError("--quick and --protocol exclude each other")

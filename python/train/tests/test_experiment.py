@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from bilate.cli import main
-from bilate.experiment import ExperimentConfig, ExperimentError, model_specs, run_experiment
+from bilate.experiment import ExperimentConfig, ExperimentError, run_experiment
+from bilate.experiment_plan import model_specs
 from bilate.protocol import ProtocolError, load_protocol
 
 MINI = """

@@ -1,0 +1,248 @@
+"""The experiment's plan (`bilate.experiment`): the models a protocol trains (`model_specs`)
+and every job of a run, dependencies first (`plan`) — collection, training, evaluation,
+diagnostics — as `bilate.jobs.Job`s that `bilate.experiment.run_jobs` executes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from bilate.evaluate import PAPER_CONDITIONS
+from bilate.jobs import Job
+from bilate.methods import DATA_FOR, METHODS
+from bilate.protocol import REMEDIES, EvalSpec, Protocol
+
+DAGGER_SEED_OFFSET = 100_000
+"""Shared-control (dagger) collection seeds: disjoint from the demonstrations' and evaluation's."""
+
+
+class ExperimentError(Exception):
+    """Bad experiment input (protocol, output folder): one line, exit code 2."""
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """One trained model of the experiment."""
+
+    name: str
+    """Folder name: METHOD, or METHOD+REMEDY."""
+    method: str
+    remedy: str | None
+    """None for the paper-faithful model."""
+    target: str
+    input_noise: float
+    data: str = ""
+    """The demonstration set (folder demos-DATA): DATA_FOR[method] unless a remedy adds."""
+    epochs: int | None = None
+    """Epochs when not the protocol's (dagger rounds: `dagger_epochs`)."""
+    patience: int | None = None
+    """Validation stopping when not the protocol's (dagger rounds: `dagger_patience`)."""
+    init: str | None = None
+    """The model (a name of this experiment) whose weights and normalisation training starts
+    from; None: fresh weights."""
+
+
+def model_specs(p: Protocol) -> list[ModelSpec]:
+    """The paper's three models, then each remedy of the protocol for each method. The
+    dagger remedy (SM-4CH only) gives one model per round r = 1..len(dagger_betas): round r
+    fine-tunes round r - 1's model (round 0: the paper's SM-4CH) for `dagger_epochs` on the
+    4ch demonstrations plus the shared-control trials of rounds 1..r."""
+    specs = [ModelSpec(m, m, None, "absolute", 0.0, DATA_FOR[m]) for m in METHODS]
+    t = p.train
+    for remedy in t.remedies:
+        target, noisy = REMEDIES[remedy]
+        if remedy == "dagger":
+            previous = "sm-4ch"
+            for r in range(1, len(t.dagger_betas) + 1):
+                name = f"sm-4ch+dagger{r}"
+                specs.append(
+                    ModelSpec(
+                        name,
+                        "sm-4ch",
+                        remedy,
+                        target,
+                        0.0,
+                        f"4ch+dagger{r}",
+                        epochs=t.dagger_epochs,
+                        patience=t.dagger_patience,
+                        init=previous,
+                    )
+                )
+                previous = name
+            continue
+        for m in METHODS:
+            noise = t.input_noise if noisy else 0.0
+            specs.append(ModelSpec(f"{m}+{remedy}", m, remedy, target, noise, DATA_FOR[m]))
+    return specs
+
+
+def conditions(spec: EvalSpec, scenarios: Path) -> list[tuple[str, str]]:
+    """(group, scenario file) of an evaluation set, each file checked to exist."""
+    if spec.conditions == "paper":
+        items = [(g, str(scenarios / f"{s}.toml")) for g, s in PAPER_CONDITIONS]
+    else:
+        items = [(s, str(scenarios / f"{s}.toml")) for s in spec.conditions]
+    for _, path in items:
+        if not Path(path).is_file():
+            raise ExperimentError(f"condition {Path(path).stem}: no scenario file {path}")
+    return items
+
+
+def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
+    """Every job of the experiment, dependencies first."""
+    out = out.resolve()
+    sc = str(scenarios.resolve())
+    jobs: list[Job] = []
+    for collection in ("4ch", "possym"):
+        jobs.append(
+            Job(
+                f"collect-{collection}",
+                "collect",
+                str(out / f"demos-{collection}"),
+                {
+                    "method": collection,
+                    "trials_per_food": p.collect.trials_per_food,
+                    "max_attempts_per_food": p.collect.max_attempts_per_food,
+                    "seed": p.collect.seed,
+                    "scenarios": sc,
+                },
+            )
+        )
+    paper = conditions(p.eval, scenarios)
+    heldout = conditions(p.heldout, scenarios) if p.heldout else []
+    if "dagger" in p.train.remedies:
+        # DAgger (issue 14): round r's collection runs round r - 1's model with the operator
+        # (share dagger_betas[r - 1]) and keeps every attempt; the merge is the demonstrations
+        # plus rounds 1..r.
+        previous = "sm-4ch"
+        sources = [str(out / "demos-4ch")]
+        for r, beta in enumerate(p.train.dagger_betas, start=1):
+            jobs.append(
+                Job(
+                    f"collect-dagger{r}",
+                    "collect",
+                    str(out / f"demos-dagger{r}"),
+                    {
+                        "method": "shared",
+                        "model": str(out / "models" / previous),
+                        "beta": beta,
+                        "trials_per_food": p.train.dagger_trials_per_food,
+                        "max_attempts_per_food": p.train.dagger_trials_per_food,
+                        "keep_failures": True,
+                        "seed": p.collect.seed + DAGGER_SEED_OFFSET * r,
+                        "scenarios": sc,
+                    },
+                    after=(f"train-{previous}",),
+                    priority=0,
+                )
+            )
+            sources.append(str(out / f"demos-dagger{r}"))
+            jobs.append(
+                Job(
+                    f"collect-4ch+dagger{r}",
+                    "merge",
+                    str(out / f"demos-4ch+dagger{r}"),
+                    {"sources": list(sources)},
+                    after=("collect-4ch", *(f"collect-dagger{i}" for i in range(1, r + 1))),
+                    priority=0,
+                )
+            )
+            previous = f"sm-4ch+dagger{r}"
+    for spec in model_specs(p):
+        data = f"collect-{spec.data}"
+        model = str(out / "models" / spec.name)
+        train_job = f"train-{spec.name}"
+        jobs.append(
+            Job(
+                train_job,
+                "train",
+                model,
+                {
+                    "method": spec.method,
+                    "target": spec.target,
+                    "input_noise": spec.input_noise,
+                    "epochs": spec.epochs or p.train.epochs,
+                    "patience": p.train.patience if spec.patience is None else spec.patience,
+                    "lr": p.train.lr,
+                    "seed": p.train.seed,
+                    "val_fraction": p.train.val_fraction,
+                    "data": str(out / f"demos-{spec.data}"),
+                    "init": str(out / "models" / spec.init) if spec.init else "",
+                },
+                after=(data, *((f"train-{spec.init}",) if spec.init else ())),
+                # The dagger chain (the paper's SM-4CH, then each round) is the longest path.
+                priority=0 if spec.name == "sm-4ch" or spec.remedy == "dagger" else 1,
+            )
+        )
+        # The native backend: verdicts that do not depend on the CPU (bilate.policy).
+        evals = [("paper", p.eval, paper, "native", "zoh")]
+        if heldout:
+            evals.append(("heldout", p.heldout, heldout, "native", "zoh"))
+        if spec.method == "sm-4ch":
+            evals += [
+                ("paper-interp", p.eval, paper, "native", "interp"),
+                ("paper-interleaved", p.eval, paper, "native", "interleaved"),
+            ]
+        for label, es, conds, backend, timing in evals:
+            jobs.append(
+                Job(
+                    f"eval-{spec.name}-{label}",
+                    "eval",
+                    str(out / "eval" / f"{spec.name}-{label}"),
+                    {
+                        "model": model,
+                        "conditions": "paper"
+                        if es.conditions == "paper"
+                        else ",".join(path for _, path in conds),
+                        "trials": es.trials,
+                        "seed": es.seed,
+                        "scenarios": sc,
+                        "backend": backend,
+                        "timing": timing,
+                    },
+                    after=(train_job,),
+                )
+            )
+        jobs.append(
+            Job(
+                f"open-loop-{spec.name}",
+                "open-loop",
+                str(out / "diagnostics" / f"open-loop-{spec.name}.json"),
+                {"model": model, "demos": str(out / f"demos-{spec.data}")},
+                after=(train_job,),
+            )
+        )
+    for collection in ("4ch", "possym"):
+        demos = str(out / f"demos-{collection}")
+        for stride in (20, 1):
+            jobs.append(
+                Job(
+                    f"replay-same-{collection}-{stride}ms",
+                    "replay-same",
+                    str(out / "diagnostics" / f"replay-same-{collection}-{stride}ms.json"),
+                    {
+                        "demos": demos,
+                        "collection": collection,
+                        "scenarios": sc,
+                        "stride_ms": stride,
+                    },
+                    after=(f"collect-{collection}",),
+                )
+            )
+        jobs.append(
+            Job(
+                f"replay-cross-{collection}",
+                "replay-cross",
+                str(out / "diagnostics" / f"replay-cross-{collection}.json"),
+                {
+                    "demos": demos,
+                    "collection": collection,
+                    "conditions": [list(c) for c in paper],
+                    "trials": p.eval.trials,
+                    "seed": p.eval.seed,
+                },
+                after=(f"collect-{collection}",),
+            )
+        )
+    return jobs

@@ -1,0 +1,393 @@
+"""The Markdown of the experiment's report (OUT/report.md) and the Table III-shaped table
+`bilate experiment` prints, from the results that `bilate.report` gathers.
+
+Every sentence is computed from those results (rates, findings, diagnoses); nothing is
+written in advance.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+from bilate.methods import LABELS
+from bilate.paper import METHOD_ORDER, TABLE_III, paper_total
+
+
+def _cell(row: dict) -> str:
+    return f"{100 * row['successes'] / row['trials']:.0f} ({row['successes']}/{row['trials']})"
+
+
+def _total_cell(total: dict) -> str:
+    return f"**{100 * total['rate']:.1f} ({total['successes']}/{total['trials']})**"
+
+
+def _reasons(rows: list[dict]) -> Counter:
+    c: Counter = Counter()
+    for r in rows:
+        c.update(r["reasons"])
+    return c
+
+
+def _reason_text(c: Counter) -> str:
+    return ", ".join(f"{k} {v}" for k, v in sorted(c.items(), key=lambda kv: -kv[1])) or "none"
+
+
+def _paper_table(results: dict) -> list[str]:
+    paper = results["tables"].get("paper", {})
+    methods = [m for m in METHOD_ORDER if m in paper]
+    head = "| Condition | Object | " + " | ".join(f"{LABELS[m]} | paper" for m in methods) + " |"
+    lines = [head, "|---|---|" + "---|---|" * len(methods)]
+    if not methods:
+        return lines
+    n_rows = len(paper[methods[0]]["rows"])
+    for i in range(n_rows):
+        row0 = paper[methods[0]]["rows"][i]
+        cond = row0["condition"]
+        cells = []
+        for m in methods:
+            cells.append(_cell(paper[m]["rows"][i]))
+            p = TABLE_III.get(cond, {}).get(m)
+            cells.append("—" if p is None else f"{20 * p} ({p}/5)")
+        lines.append(f"| {row0['group']} | {cond} | " + " | ".join(cells) + " |")
+    tot = []
+    for m in methods:
+        tot.append(_total_cell(paper[m]["total"]))
+        tot.append(f"{100 * paper_total(m):.1f}")
+    lines.append("| **Total** | | " + " | ".join(tot) + " |")
+    return lines
+
+
+def table_markdown(results: dict) -> str:
+    """The Table III-shaped table alone (what `bilate experiment` prints at the end)."""
+    return "\n".join(_paper_table(results)) + "\n"
+
+
+def _models_table(tables: dict[str, dict], names: list[str]) -> list[str]:
+    names = [n for n in names if n in tables]
+    if not names:
+        return []
+    lines = ["| Condition | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for i, row0 in enumerate(tables[names[0]]["rows"]):
+        lines.append(
+            f"| {row0['condition']} | "
+            + " | ".join(_cell(tables[n]["rows"][i]) for n in names)
+            + " |"
+        )
+    lines.append(
+        "| **Total** | " + " | ".join(_total_cell(tables[n]["total"]) for n in names) + " |"
+    )
+    return lines
+
+
+def _pct(x: float | None) -> str:
+    return "—" if x is None else f"{100 * x:.1f} %"
+
+
+def _epochs_text(train: dict) -> str:
+    """The training length as the report states it (paper: 1000 passes)."""
+    e = train["epochs"]
+    text = f"{e} epochs over the 20 phase offsets (= {20 * e} passes; paper 1000)"
+    if train.get("patience", 0):
+        text += (
+            f", stopped after {train['patience']} epochs without a lower validation loss "
+            "(the best epoch's weights kept)"
+        )
+    return text
+
+
+def render(results: dict, fig: dict) -> str:
+    """report.md."""
+    rec = results["protocol"]
+    proto = rec["protocol"]
+    tables = results["tables"]
+    lines = [
+        f"# bilate experiment — protocol `{proto['name']}`",
+        "",
+        f"{proto['description']}. The paper's Table III (Sasagawa et al. 2020) recomputed in "
+        "the simulated world: demonstrations under 4ch and position-symmetric bilateral control, "
+        "SM-4CH, SS-4CH and SM-w/o-Force trained on them, each evaluated in closed loop on the "
+        "paper's 12 conditions.",
+        "",
+        "## Protocol discipline",
+        "",
+        f"- The protocol file (`{Path(proto['source']).name}`, digest `{rec['digest']}`) fixes "
+        "the demonstrations, the training, the evaluation conditions and their seeds; "
+        "`protocol.json` records it before anything is trained, and a re-run into the same "
+        "folder with another protocol is refused.",
+        f"- The judge is the code of bilate_sim {rec['versions']['bilate_sim']} "
+        "(`crates/sim_touch/src/judge.rs`); scenario files are hashed in `protocol.json`.",
+        "- Models see only demonstration data (80 % of the trials to train, 20 % to validate the "
+        "loss); no evaluation result feeds back into training or model choice. Evaluation seeds "
+        f"(from {proto['eval']['seed']}) are disjoint from collection seeds "
+        f"(from {proto['collect']['seed']}).",
+        f"- Versions: {', '.join(f'{k} {v}' for k, v in rec['versions'].items())}.",
+        f"- Protocol: {proto['collect']['trials_per_food']} demonstrations per trained food and "
+        f"collection method; {_epochs_text(proto['train'])}; batch 100, Adam "
+        f"(lr {proto['train'].get('lr', 1e-3):g}), MSE, 2x50 LSTM; "
+        f"{proto['eval']['trials']} trials per condition.",
+        "",
+        "## Table III — success rate [%], this simulation beside the paper",
+        "",
+        *_paper_table(results),
+        "",
+    ]
+    lines += _findings_text(results)
+    lines += _why_text(results)
+    lines += ["", "## Failure reasons (paper conditions)", ""]
+    for m in METHOD_ORDER:
+        if m in tables.get("paper", {}):
+            rows = tables["paper"][m]["rows"]
+            times = sorted(t for r in rows for t in r["failure_times_s"])
+            med = f"; median time of failure {times[len(times) // 2]:.2f} s" if times else ""
+            lines.append(f"- {LABELS[m]}: {_reason_text(_reasons(rows))}{med}")
+    lines += _diagnostics_text(results)
+    lines += _beyond_text(results)
+    lines += _demos_text(results)
+    lines += ["", "## Figures", ""]
+    for key, name in fig.get("files", {}).items():
+        lines.append(f"![{key}](figures/{name})")
+        lines.append("")
+    return "\n".join(lines) + "\n"
+
+
+_KIND_TEXT = {
+    "works": "succeeds at the paper's level",
+    "latency": "a learning problem tied to timing: without the 20 ms hold it does much better",
+    "out_of_distribution": "a learning problem of out-of-distribution inputs: it succeeds "
+    "on the trained conditions and fails on new foods and geometry",
+    "closed_loop_drift": "a learning problem of closed-loop drift: its closed loop leaves "
+    "the demonstration (see the prediction figures and their divergence times) although its "
+    "teacher-forced prediction is close",
+}
+
+
+def _why_text(results: dict) -> list[str]:
+    paper = results["tables"].get("paper", {})
+    out = ["", "### Why (diagnosis per model, computed from this run)", ""]
+    for name in paper:
+        d = results["diagnosis"][name]
+        extra = ""
+        if d.get("replay_cross_rate") is not None:
+            extra = (
+                f" (model {_pct(d['rate'])}; the demonstrations replayed unreactively on the "
+                f"same conditions {_pct(d['replay_cross_rate'])})"
+            )
+        out.append(f"- {name}: {_KIND_TEXT[d['kind']]}{extra}.")
+    return out
+
+
+def _findings_text(results: dict) -> list[str]:
+    f = results["findings"]
+    if "rates" not in f or len(f["rates"]) < 3:
+        return []
+    r = f["rates"]
+    out = ["### Does the simulation reproduce the paper?", ""]
+    out.append(
+        f"- SM-4CH {_pct(r['sm-4ch'])} (paper 98.3 %), SS-4CH {_pct(r['ss-4ch'])} (paper "
+        f"51.7 %), SM-w/o-Force {_pct(r['sm-wo-force'])} (paper 60.0 %)."
+    )
+    out.append(
+        "- The paper's ordering (SM-4CH first, SS-4CH lowest) is "
+        + ("reproduced." if f.get("ordering_reproduced") else "**not** reproduced.")
+        + (
+            " SM-4CH reaches the 90 % target."
+            if f.get("sm4ch_at_least_90")
+            else " SM-4CH misses the 90 % target."
+        )
+    )
+    if "replay_same_4ch" in f:
+        out.append(
+            f"- Replaying the recorded masters as commands (same partner, 20 ms hold and "
+            f"latency) succeeds {_pct(f['replay_same_4ch'])}; every 1 ms frame applied 1 ms "
+            f"later succeeds {_pct(f.get('replay_same_4ch_1ms'))}; a demonstration replayed "
+            f"on the evaluation conditions (other partners) {_pct(f.get('replay_cross_4ch'))}."
+        )
+        if not f.get("pipeline_validated"):
+            out.append(
+                "  The 20 ms replay is below the ≈ 100 % that would validate the pipeline: the "
+                "world is sensitive to a 10 ms shift of the command (the hold's mean delay), "
+                "through the partner's reaction to where the spoon is (see docs/experiment.md)."
+            )
+    pred = results.get("figures", {}).get("prediction", {})
+    for name, p in pred.items():
+        d = p.get("diverged_at_s")
+        out.append(
+            f"- {name} on the partner and seed of {p['demo']}: "
+            + ("success" if p["success"] else f"{p['reason']} at {p['time_s']:.2f} s")
+            + (
+                f"; the closed loop leaves the demonstration (> 0.05 rad) at {d:.2f} s"
+                if d is not None
+                else "; it stays within 0.05 rad of the demonstration"
+            )
+            + "."
+        )
+    models = results["models"]
+    for name in ("sm-4ch", "sm-4ch+residual"):
+        ol = (models.get(name) or {}).get("open_loop_rms")
+        if ol:
+            th = max(ol["theta_rad"])
+            out.append(
+                f"- {name} teacher-forced (input = recorded slave): RMS θ error ≤ {th:.4f} rad "
+                f"per 20 ms step — accurate open loop; what fails is the closed loop."
+                if th < 0.01
+                else f"- {name} teacher-forced: RMS θ error up to {th:.4f} rad per step."
+            )
+            if "copy" in ol:
+                out.append("  " + _vs_copy(ol))
+            if ol.get("cues") and "tau_n_m" in ol:
+                out.append("  " + _cues_line(ol))
+    return out
+
+
+def _diagnostics_text(results: dict) -> list[str]:
+    d = results["diagnostics"]
+    out = ["", "## Diagnostics: control structure vs learned model", ""]
+    cross = {k: v for k, v in d.items() if k.startswith("replay-cross")}
+    paper = results["tables"].get("paper", {})
+    if cross and paper:
+        names = [m for m in METHOD_ORDER if m in paper]
+        header = ["replayed 4ch demo", "replayed possym demo"]
+        keys = ["replay-cross-4ch", "replay-cross-possym"]
+        lines = [
+            "| Condition | "
+            + " | ".join(header)
+            + " | "
+            + " | ".join(LABELS[m] for m in names)
+            + " |",
+            "|---|" + "---|" * (len(header) + len(names)),
+        ]
+        for i, row0 in enumerate(paper[names[0]]["rows"]):
+            cells = [_cell(d[k]["rows"][i]) if k in d else "—" for k in keys]
+            cells += [_cell(paper[m]["rows"][i]) for m in names]
+            lines.append(f"| {row0['condition']} | " + " | ".join(cells) + " |")
+        tot = [_total_cell(d[k]["total"]) if k in d else "—" for k in keys]
+        tot += [_total_cell(paper[m]["total"]) for m in names]
+        lines.append("| **Total** | " + " | ".join(tot) + " |")
+        out += [
+            "(2) a demonstration's recorded master replayed, unchanged, on each evaluation "
+            "condition and seed — what the control structure tolerates without any reaction — "
+            "beside (3) the learned policies:",
+            "",
+            *lines,
+            "",
+        ]
+    out.append("(1) every demonstration replayed on its own partner and seed:")
+    out.append("")
+    out.append("| Demonstrations | law | command every | success | failures |")
+    out.append("|---|---|---|---|---|")
+    for k, v in sorted(d.items()):
+        if k.startswith("replay-same"):
+            out.append(
+                f"| {v['collection']} | {v['law']} | {v['stride_ms']} ms | "
+                f"{_total_cell(v['total'])} | {_reason_text(_reasons(v['rows']))} |"
+            )
+    return out
+
+
+def _beyond_text(results: dict) -> list[str]:
+    t = results["tables"]
+    names = list(results["models"])
+    out = [
+        "",
+        "## Beyond the paper (departures, each labelled)",
+        "",
+        "Remedies for closed-loop drift, each trained like the paper's model with one change: "
+        "`+residual` predicts the normalised master-minus-slave residual (DESIGN §5); `+noise` "
+        "adds Gaussian noise to the normalised inputs while training; `+residual-noise` both; "
+        "`+daggerR` (SM-4CH) is round R of DAgger with the simulated operator as the expert: "
+        "round R - 1's model (round 0: the paper's SM-4CH) moves the slave together with the "
+        "operator, whose share of the command falls round by round "
+        f"({_betas_text(results)}); every attempt is kept, the operator's master labelling "
+        "every state the policy leads into, and round R fine-tunes round R - 1's model on the "
+        "demonstrations plus all rounds so far. Autoregressive training is not implemented.",
+        "",
+        *_models_table(t.get("paper", {}), names),
+    ]
+    timing = {}
+    for label, suffix in (
+        ("paper", "zoh"),
+        ("paper-interp", "interp"),
+        ("paper-interleaved", "1 ms interleaved"),
+    ):
+        for n, tab in t.get(label, {}).items():
+            if n.startswith("sm-4ch"):
+                timing[f"{n} · {suffix}"] = tab
+    if timing:
+        out += [
+            "",
+            "Command timing of the SM-4CH models: `zoh` = the paper's 20 ms hold; `interp` = the "
+            "20 ms outputs interpolated linearly; `1 ms interleaved` = the native LSTM with 20 "
+            "phase-shifted states, a new 20 ms-ahead prediction every 1 ms, applied 20 ms later, "
+            "no hold.",
+            "",
+            *_models_table(timing, sorted(timing)),
+        ]
+    if "heldout" in t:
+        out += [
+            "",
+            "Held-out conditions of our own (faster and slower partners, push-backs, a 50 % "
+            "heavier orange, plates 3 cm higher, a soft new food, a slave with other "
+            "parameters than identified; docs/experiment.md):",
+            "",
+            *_models_table(t["heldout"], names),
+        ]
+    return out
+
+
+def _betas_text(results: dict) -> str:
+    betas = results["protocol"]["protocol"]["train"].get("dagger_betas", ())
+    return "operator share " + " → ".join(f"{b:g}" for b in betas) if betas else "see protocol"
+
+
+def _demos_text(results: dict) -> list[str]:
+    out = ["", "## Demonstrations", ""]
+    for c, s in results["demonstrations"].items():
+        if not s:
+            continue
+        foods = "; ".join(
+            f"{f} {v['kept']} kept, {v['discarded']} discarded"
+            + (f" ({_reason_text(Counter(v['reasons']))})" if v["reasons"] else "")
+            for f, v in s["foods"].items()
+        )
+        if c.startswith("dagger"):
+            failed = sum(v.get("failed", 0) for v in s["foods"].values())
+            out.append(
+                f"- shared control, {c}: {s['kept']} trials, every attempt kept "
+                f"({s['kept'] - failed} served, {_pct(s['success_rate'])}): {foods}."
+            )
+            continue
+        out.append(
+            f"- {c}: {s['kept']} kept of {s['kept'] + s['discarded']} "
+            f"(success {_pct(s['success_rate'])}): {foods}."
+        )
+    return out
+
+
+def _cues_line(ol: dict) -> str:
+    """The events before each operator phase switch in the slave's τ beside the model's τ
+    error (issue 14, rung 1)."""
+    cues = ol["cues"]
+    parts = [f"{name} " + "/".join(f"{v:.3f}" for v in c["tau_n_m"]) for name, c in cues.items()]
+    err = "/".join(f"{v:.3f}" for v in ol["tau_n_m"])
+    return (
+        "Cue before each operator phase switch (median largest |Δτs| per joint in the 200 ms "
+        "before it, N m): " + "; ".join(parts) + f" — vs the model's τ RMS error {err} N m."
+    )
+
+
+def _vs_copy(ol: dict) -> str:
+    """The model's teacher-forced RMS error per joint beside the copy predictor's."""
+
+    def fmt(key: str, unit: str) -> str:
+        m = "/".join(f"{v:.4f}" for v in ol[key])
+        c = "/".join(f"{v:.4f}" for v in ol["copy"][key])
+        return f"{key.split('_')[0]} {m} vs {c} {unit}"
+
+    keys = [("theta_rad", "rad"), ("dtheta_rad_s", "rad/s"), ("tau_n_m", "N m")]
+    parts = [fmt(k, u) for k, u in keys if k in ol and k in ol["copy"]]
+    return (
+        "Per joint, model vs the copy predictor (θs + 0.02 s·θ̇s, θ̇s, ∓τs): "
+        + "; ".join(parts)
+        + "."
+    )
