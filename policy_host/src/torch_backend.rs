@@ -3,42 +3,16 @@
 use std::path::{Path, PathBuf};
 
 use pyo3::prelude::*;
-use pyo3::types::{PyModule, PyTuple};
+use pyo3::types::PyTuple;
 
 use crate::backend::{Backend, DIMS, StepError};
 use crate::embed::{self, EmbedError, PyException};
 
-/// Imports once, then `load(folder)` returns the method and two callables. `act` takes a
-/// tuple of 9 floats and returns a list of 9 (the conversion numpy ↔ Python floats stays
-/// in Python, where it is cheapest).
-const HELPER: &std::ffi::CStr = c"
-import time
-
-import numpy as np
-import torch
-from bilate.policy import Policy
-
-torch.set_num_threads(1)  # one step at a time: more threads only add latency
-
-
-def load(folder):
-    policy = Policy.load(folder)
-    asarray, f64 = np.asarray, np.float64
-
-    def act(xs):
-        return policy.act(asarray(xs, dtype=f64)).tolist()
-
-    def time_act(xss):
-        out, clock = [], time.perf_counter_ns
-        for xs in xss:
-            x = asarray(xs, dtype=f64)
-            start = clock()
-            policy.act(x)
-            out.append(clock() - start)
-        return out
-
-    return policy.method, act, policy.reset, time_act
-";
+/// The Python module of the `bilate` package that holds the torch backend's Python half
+/// (`python/train/bilate/policy_host_helper.py`): `load(folder)` returns the method and three
+/// callables. `act` takes a tuple of 9 floats and returns a list of 9 (the conversion numpy ↔
+/// Python floats stays in Python, where it is cheapest).
+pub const HELPER_MODULE: &str = "bilate.policy_host_helper";
 
 /// Why the torch backend could not load a model.
 #[derive(Debug, thiserror::Error)]
@@ -46,13 +20,19 @@ pub enum TorchError {
     /// The interpreter or its venv could not be set up.
     #[error(transparent)]
     Embed(#[from] EmbedError),
-    /// torch, numpy or `bilate.policy` is not importable from the venv.
-    #[error("cannot import torch and bilate.policy (venv {venv}): {exception}")]
+    /// [`HELPER_MODULE`], or what it imports (torch, numpy, `bilate.policy`), is not
+    /// importable from the venv.
+    #[error(
+        "cannot import {HELPER_MODULE} (venv {venv}): {exception}{}",
+        import_hint(missing.as_deref())
+    )]
     Import {
         /// The venv in use (`-`: none).
         venv: String,
         /// The import's exception.
         exception: PyException,
+        /// The module a `ModuleNotFoundError` names (`bilate`, `torch`, ...), if one does.
+        missing: Option<String>,
     },
     /// `Policy.load` refused the folder (its message names the file).
     #[error("{}", load_message(model, exception))]
@@ -62,6 +42,32 @@ pub enum TorchError {
         /// The loader's exception (`ModelError`, ...).
         exception: PyException,
     },
+}
+
+/// What to do about a module that is not there: `bilate` itself, or this helper in a `bilate`
+/// older than the host, needs the package (re)installed in the venv; so do torch or numpy,
+/// the package's own dependencies.
+fn import_hint(missing: Option<&str>) -> String {
+    match missing {
+        Some("bilate") => {
+            " (the bilate package is not installed in this venv: make venv)".to_owned()
+        }
+        Some(name) if name == HELPER_MODULE => {
+            " (the venv's bilate is older than this host: install this repository's, make venv)"
+                .to_owned()
+        }
+        Some(name) => format!(" (a dependency of bilate, {name}, is missing: make venv)"),
+        None => String::new(),
+    }
+}
+
+/// The module a `ModuleNotFoundError` (an `ImportError`) names in its `name` attribute.
+fn missing_module(py: Python<'_>, err: &PyErr) -> Option<String> {
+    if !err.is_instance_of::<pyo3::exceptions::PyImportError>(py) {
+        return None;
+    }
+    let name = err.value(py).getattr("name").ok()?;
+    name.extract::<Option<String>>().ok().flatten()
 }
 
 /// The loader's message as is when it names the file (bilate's `ModelError`s do), else
@@ -89,12 +95,11 @@ impl TorchBackend {
         embed::start(venv)?;
         let venv_name = venv.map_or_else(|| "-".to_owned(), |v| v.display().to_string());
         Python::attach(|py| {
-            let helper =
-                PyModule::from_code(py, HELPER, c"bilate_policy_host.py", c"bilate_policy_host")
-                    .map_err(|e| TorchError::Import {
-                        venv: venv_name,
-                        exception: PyException::new(py, &e),
-                    })?;
+            let helper = py.import(HELPER_MODULE).map_err(|e| TorchError::Import {
+                venv: venv_name,
+                exception: PyException::new(py, &e),
+                missing: missing_module(py, &e),
+            })?;
             let loaded = helper
                 .getattr("load")
                 .and_then(|f| f.call1((model.to_string_lossy().as_ref(),)))
@@ -143,5 +148,46 @@ impl Backend for TorchBackend {
             };
             run().map_err(|e| StepError(PyException::new(py, &e)))
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn import_error(missing: Option<&str>) -> String {
+        TorchError::Import {
+            venv: "/v".to_owned(),
+            exception: PyException {
+                kind: "ModuleNotFoundError".to_owned(),
+                message: format!("No module named '{}'", missing.unwrap_or("x")),
+            },
+            missing: missing.map(str::to_owned),
+        }
+        .to_string()
+    }
+
+    #[test]
+    fn an_import_error_names_the_missing_module_and_what_to_do() {
+        let no_bilate = import_error(Some("bilate"));
+        assert_eq!(
+            no_bilate,
+            "cannot import bilate.policy_host_helper (venv /v): ModuleNotFoundError: No module \
+             named 'bilate' (the bilate package is not installed in this venv: make venv)"
+        );
+        assert!(
+            import_error(Some(HELPER_MODULE))
+                .ends_with("older than this host: install this repository's, make venv)")
+        );
+        assert!(import_error(Some("torch")).contains("a dependency of bilate, torch, is missing"));
+        assert!(import_error(None).ends_with("No module named 'x'"), "no hint without a name");
+    }
+
+    #[test]
+    fn the_helper_module_is_a_file_of_the_bilate_package() {
+        let relative = HELPER_MODULE.replace('.', "/") + ".py";
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../python/train").join(relative);
+        let source = std::fs::read_to_string(&path).expect("the helper module exists");
+        assert!(source.contains("\ndef load("), "{} defines load(folder)", path.display());
     }
 }
