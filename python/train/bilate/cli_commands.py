@@ -1,10 +1,11 @@
-"""The subcommands of `bilate` (`bilate.cli`): each one's parser and what it runs.
+"""The subcommands of `bilate` (`bilate.cli`): each one's options and what it runs.
 
 A subcommand's options are those of its config dataclass, generated from the fields
 (`bilate.cli_options`: name, type, default and help come from the dataclass, once); the few
 flags without a config field are declared here by hand (`--data`, `--out` and `--overwrite`
-of train, `--no-progress`, `--host`, `--quick`, show's). Options are added when the
-subcommand is parsed or its help printed (`populate`), so that `bilate --version` and
+of train, `--no-progress`, `--host`, `--quick`, show's). `NAME_options(parser)` adds a
+subcommand's options, `run_NAME(args)` runs it; `bilate.cli` lists the subcommands and adds
+their options only when one is parsed or its help printed, so that `bilate --version` and
 `bilate --help` import no config module (and so no torch).
 """
 
@@ -13,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Callable
 from pathlib import Path
 
 from bilate.cli_options import Option, add_config_options, config_kwargs, field_default
@@ -34,16 +34,12 @@ def _no_progress(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _lazy(parser: argparse.ArgumentParser, populate: Callable[[argparse.ArgumentParser], None]):
-    parser.populate = populate  # type: ignore[attr-defined]  # bilate.cli._Parser runs it
-
-
 # dataset-info ------------------------------------------------------------------------------
 
 DATASET_FIELDS = ("method", "target", "normalization", "all_phases", "val_fraction", "seed")
 
 
-def _dataset_info_options(parser: argparse.ArgumentParser) -> None:
+def dataset_info_options(parser: argparse.ArgumentParser) -> None:
     from bilate.dataset_config import TARGETS, DatasetConfig
     from bilate.methods import METHODS
     from bilate.normalizer import NORMALIZATIONS
@@ -63,7 +59,7 @@ def _dataset_info_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _cmd_dataset_info(args: argparse.Namespace) -> int:
+def run_dataset_info(args: argparse.Namespace) -> int:
     from bilate.dataset import load_trials
     from bilate.dataset_config import DatasetConfig
 
@@ -89,7 +85,7 @@ TRAIN_FIELDS = (
 )
 
 
-def _train_options(parser: argparse.ArgumentParser) -> None:
+def train_options(parser: argparse.ArgumentParser) -> None:
     from bilate.dataset_config import TARGETS
     from bilate.methods import METHODS
     from bilate.train_config import DEVICES, TrainConfig
@@ -122,7 +118,7 @@ def _train_options(parser: argparse.ArgumentParser) -> None:
     _no_progress(parser)
 
 
-def _cmd_train(args: argparse.Namespace) -> int:
+def run_train(args: argparse.Namespace) -> int:
     from bilate.distributed import dist_from_env
     from bilate.train import train
     from bilate.train_config import TrainConfig
@@ -151,7 +147,7 @@ COLLECT_FIELDS = (
 )
 
 
-def _collect_options(parser: argparse.ArgumentParser) -> None:
+def collect_options(parser: argparse.ArgumentParser) -> None:
     from bilate.collect import DRIVES, TRAINED_FOODS, CollectConfig
 
     def foods(text: str) -> tuple[str, ...]:
@@ -170,7 +166,7 @@ def _collect_options(parser: argparse.ArgumentParser) -> None:
     _no_progress(parser)
 
 
-def _cmd_collect(args: argparse.Namespace) -> int:
+def run_collect(args: argparse.Namespace) -> int:
     from bilate.collect import CollectConfig, collect
 
     config = CollectConfig(**config_kwargs(CollectConfig, args, COLLECT_FIELDS))
@@ -189,7 +185,7 @@ def _cmd_collect(args: argparse.Namespace) -> int:
 EVAL_FIELDS = ("model", "conditions", "trials", "seed", "out", "backend", "timing", "batch")
 
 
-def _eval_options(parser: argparse.ArgumentParser) -> None:
+def eval_options(parser: argparse.ArgumentParser) -> None:
     from bilate.evaluate import BACKENDS, EvalConfig
     from bilate.timing import TIMINGS
 
@@ -207,7 +203,7 @@ def _eval_options(parser: argparse.ArgumentParser) -> None:
     _no_progress(parser)
 
 
-def _cmd_eval(args: argparse.Namespace) -> int:
+def run_eval(args: argparse.Namespace) -> int:
     from bilate.evaluate import EvalConfig, evaluate, markdown_table
 
     config = EvalConfig(**config_kwargs(EvalConfig, args, EVAL_FIELDS))
@@ -220,7 +216,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 SERVE_FIELDS = ("model", "backend", "prefix", "max_frames", "connect_timeout_s")
 
 
-def _serve_options(parser: argparse.ArgumentParser) -> None:
+def serve_options(parser: argparse.ArgumentParser) -> None:
     from bilate.serve import BACKENDS, ServeConfig
 
     add_config_options(
@@ -242,7 +238,7 @@ def _serve_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _cmd_policy_serve(args: argparse.Namespace) -> int:
+def run_policy_serve(args: argparse.Namespace) -> int:
     from bilate.serve import ServeConfig, exec_rust_host, main_json
 
     config = ServeConfig(**config_kwargs(ServeConfig, args, SERVE_FIELDS))
@@ -257,7 +253,7 @@ def _cmd_policy_serve(args: argparse.Namespace) -> int:
 EXPERIMENT_FIELDS = ("protocol", "out", "jobs", "fresh")
 
 
-def _experiment_options(parser: argparse.ArgumentParser) -> None:
+def experiment_options(parser: argparse.ArgumentParser) -> None:
     from bilate.experiment import ExperimentConfig
 
     parser.add_argument("--quick", action="store_true", help="the reduced protocol (quick.toml)")
@@ -279,7 +275,7 @@ def _experiment_options(parser: argparse.ArgumentParser) -> None:
     _no_progress(parser)
 
 
-def _cmd_experiment(args: argparse.Namespace) -> int:
+def run_experiment(args: argparse.Namespace) -> int:
     from bilate.experiment import ExperimentConfig, run_experiment
     from bilate.report_text import table_markdown
 
@@ -300,7 +296,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 # show (no config dataclass: `bilate.show.show`'s arguments) --------------------------------
 
 
-def _show_options(parser: argparse.ArgumentParser) -> None:
+def show_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("trial", type=Path, metavar="TRIAL.mcap", help="one recorded trial")
     parser.add_argument(
         "--out", type=Path, metavar="F.png|F.gif", help="default: TRIAL.png beside the input"
@@ -314,7 +310,7 @@ def _show_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="replace an existing --out")
 
 
-def _cmd_show(args: argparse.Namespace) -> int:
+def run_show(args: argparse.Namespace) -> int:
     from bilate.show import show
 
     out, world = show(args.trial, out=args.out, frames=args.frames, force=args.force)
@@ -327,105 +323,3 @@ def _cmd_show(args: argparse.Namespace) -> int:
         }
     )
     return EXIT_OK
-
-
-# the table ---------------------------------------------------------------------------------
-
-
-def _command(
-    sub: argparse._SubParsersAction,
-    name: str,
-    populate: Callable[[argparse.ArgumentParser], None],
-    run: Callable[[argparse.Namespace], int],
-    **texts: str,
-) -> argparse.ArgumentParser:
-    parser = sub.add_parser(name, **texts)
-    _lazy(parser, populate)
-    parser.set_defaults(func=run)
-    return parser
-
-
-def add_commands(sub: argparse._SubParsersAction, parser_class: type) -> None:
-    """Adds every subcommand to `sub` (options added lazily, module docstring)."""
-    _command(
-        sub,
-        "dataset-info",
-        _dataset_info_options,
-        _cmd_dataset_info,
-        help="load a folder of demonstration MCAPs and print shapes and statistics as JSON",
-        description="Load every *.mcap trial of FOLDER as the training data of METHOD and "
-        "print the split shapes and the normalisation statistics as JSON.",
-    )
-    _command(
-        sub,
-        "collect",
-        _collect_options,
-        _cmd_collect,
-        help="record demonstrations of the simulated operator and partner",
-        description="Teleoperated trials under 4ch or position-symmetric control, one MCAP per "
-        "trial in --out; only successful trials are kept (failures are retried with new "
-        "seeds up to --max-attempts-per-food). Writes OUT/collect.json with what was "
-        "discarded and why.",
-    )
-    _command(
-        sub,
-        "eval",
-        _eval_options,
-        _cmd_eval,
-        help="evaluate a trained policy in closed loop on the paper's conditions",
-        description="Lock-step autonomous trials of the model (policy period and latency "
-        "20 ms, emulated) on the 12 conditions of the paper's Table III, or on scenario "
-        "files; writes OUT/results.json (every verdict) and OUT/table.md.",
-    )
-    policy = sub.add_parser("policy", help="the policy host (subcommand: serve)")
-    psub = policy.add_subparsers(
-        dest="policy_command", metavar="SUBCOMMAND", parser_class=parser_class, required=True
-    )
-    _command(
-        psub,
-        "serve",
-        _serve_options,
-        _cmd_policy_serve,
-        help="answer bilated's state frames with a trained policy over shared memory",
-        description="Subscribe to PREFIX/state, answer every frame on PREFIX/command with the "
-        "policy's command (LSTM state carried, reset on a new episode). Runs until "
-        "SIGTERM/SIGINT (or --max-frames), then prints its counters as JSON. The host is "
-        "the Rust binary bilate-policy-host (make policy-host; torch embedded through PyO3), "
-        "which replaces this process; --host python runs the Python fallback instead.",
-    )
-    _command(
-        sub,
-        "train",
-        _train_options,
-        _cmd_train,
-        help="train the LSTM policy of METHOD on a folder of demonstrations",
-        description="Train the paper's model (2 LSTM layers x 50 + linear; MSE, Adam, batch "
-        "100) on every *.mcap trial of --data and write the model folder --out "
-        "(model.safetensors, model.json, train_config.json, history.json, loss.png). The "
-        "folder appears only when complete. Under torchrun (e.g. `torchrun "
-        "--nproc_per_node=2 -m bilate.cli train ...`) it trains with DDP; rank 0 writes.",
-    )
-    _command(
-        sub,
-        "experiment",
-        _experiment_options,
-        _cmd_experiment,
-        help="the paper's comparative experiment end to end (Table III) with a report",
-        description="Collect 4ch and position-symmetric demonstrations, train SM-4CH, SS-4CH "
-        "and SM-w/o-Force (and the protocol's remedies), evaluate each on the paper's 12 "
-        "conditions and the held-out ones, run the replay diagnostics, and write "
-        "OUT/report.md, OUT/results.json and OUT/figures. Complete stages are reused: a "
-        "re-run after a crash resumes. Prints the Table III-shaped table at the end.",
-    )
-    _command(
-        sub,
-        "show",
-        _show_options,
-        _cmd_show,
-        help="draw what happened in one recorded trial (PNG, or an animated GIF)",
-        description="Side and top views of plates A and B and the spoon, fork and food paths "
-        "(colour shade = time) with the phase events marked, the phases of operator and "
-        "partner, the contact forces over time and the verdict, from the trial's /world and "
-        "/events channels (plates from its scenario.toml). --out F.gif animates the two "
-        "views. Prints the file written, the phases and the verdict as JSON.",
-    )
