@@ -5,10 +5,11 @@ use std::{path::PathBuf, process::ExitCode};
 
 use bilateral::{ControllerConfig, Method, Mode};
 use clap::{Args as ClapArgs, ValueEnum};
-use recorder::RunMetadata;
 use serde_json::json;
 use sim_touch::{
-    Drive, PolicyTiming, ReplayPolicy, Scenario, TrialSummary, record::McapTrialSink, run_trial,
+    Drive, PolicyTiming, ReplayPolicy, Scenario, TrialSummary,
+    recording::{TrialRecording, trial_metadata},
+    run_trial,
 };
 
 use crate::{EXIT_BAD_INPUT, fail};
@@ -143,31 +144,18 @@ pub fn main(args: Args) -> ExitCode {
     };
     let mode_name =
         args.method.to_possible_value().map(|v| v.get_name().to_owned()).unwrap_or_default();
-    let mut sink = match &args.out {
+    let mut recording = match &args.out {
         None => None,
         Some(out) => {
-            if out.exists() {
-                return fail(EXIT_BAD_INPUT, format!("{}: exists; not overwriting", out.display()));
-            }
             let config_toml = format!(
                 "# bilated sim\nmethod = \"{mode_name}\"\nseed = {}\nlaw = \"{}\"\n\n[controller]\n{}",
                 args.seed,
                 method_of(args.law).name(),
                 toml::to_string(&controller).unwrap_or_default()
             );
-            let meta = RunMetadata {
-                seed: args.seed,
-                method: mode_name.clone(),
-                mode: mode_name.clone(),
-                scenario_name: scenario.name.clone(),
-                code_version: env!("CARGO_PKG_VERSION").to_owned(),
-                period_s: sim_touch::trial::PERIOD_S,
-                scenario_toml: scenario.to_toml(),
-                config_toml,
-                extra: Default::default(),
-            };
-            match McapTrialSink::create(&partial(out), meta) {
-                Ok(s) => Some(s),
+            let meta = trial_metadata(&scenario, args.seed, &mode_name, config_toml);
+            match TrialRecording::create(out, meta) {
+                Ok(r) => Some(r),
                 Err(e) => return fail(EXIT_BAD_INPUT, e),
             }
         }
@@ -177,33 +165,14 @@ pub fn main(args: Args) -> ExitCode {
         drive,
         args.seed,
         &controller,
-        sink.as_mut().map(|s| s as &mut dyn sim_touch::TrialSink),
+        recording.as_mut().map(|r| r.sink() as &mut dyn sim_touch::TrialSink),
     );
     let summary = match result {
         Ok(s) => s,
         Err(e) => return fail(EXIT_BAD_INPUT, e),
     };
-    if let (Some(sink), Some(out)) = (sink, &args.out) {
-        match sink.finish() {
-            Ok((report, 0)) if report.failure.is_none() && report.dropped_records == 0 => {
-                if let Err(e) = std::fs::rename(partial(out), out) {
-                    return fail(1, format!("{}: {e}", out.display()));
-                }
-            }
-            Ok((report, lost)) => {
-                return fail(
-                    1,
-                    format!(
-                        "{}: recording incomplete ({} records lost, failure: {:?}); left as {}",
-                        out.display(),
-                        lost + report.dropped_records,
-                        report.failure,
-                        partial(out).display()
-                    ),
-                );
-            }
-            Err(e) => return fail(1, e),
-        }
+    if let Some(Err(e)) = recording.map(TrialRecording::finish) {
+        return fail(1, e);
     }
     if args.json {
         println!("{}", summary_json(&args, &summary, &scenario));
@@ -218,11 +187,4 @@ pub fn main(args: Args) -> ExitCode {
         );
     }
     ExitCode::SUCCESS
-}
-
-/// Where a recording is written until it is complete.
-fn partial(out: &std::path::Path) -> PathBuf {
-    let mut p = out.as_os_str().to_owned();
-    p.push(".partial");
-    PathBuf::from(p)
 }

@@ -3,6 +3,8 @@
 //! partner as hand impedances with plans and delays, the success judge, scenarios, and the
 //! lock-step trial runner.
 
+#[cfg(feature = "record")]
+pub mod batch;
 pub mod contact;
 pub mod food;
 pub mod geometry;
@@ -13,6 +15,8 @@ pub mod partner;
 pub mod ranges;
 #[cfg(feature = "record")]
 pub mod record;
+#[cfg(feature = "record")]
+pub mod recording;
 pub mod replay;
 pub mod rng;
 pub mod scenario;
