@@ -34,7 +34,7 @@ pub enum RecordError {
         /// Records that never reached the file.
         lost: u64,
         /// The writer's failure, if it failed.
-        failure: Option<RecorderFailure>,
+        failure: Option<Box<RecorderFailure>>,
     },
     /// The writer thread panicked; the temporary file is left as it is.
     #[error("{}: {source}", partial.display())]
@@ -141,7 +141,7 @@ impl TrialRecording {
                 out,
                 partial,
                 lost: lost + report.dropped_records,
-                failure: report.failure,
+                failure: report.failure.map(Box::new),
             }),
             Err(source) => Err(RecordError::Stop { partial, source }),
         }
