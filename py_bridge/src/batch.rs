@@ -1,26 +1,39 @@
-//! `run_batch`: N lock-step trials stepped together (`sim_touch::Trial`), so a policy can
-//! answer all of them in one batched call per policy period. Between policy periods the
-//! trials run without the GIL, split over worker threads; each trial is independent and
-//! seeded, so the results do not depend on the thread count.
+//! `run_batch`: N lock-step trials stepped together (`sim_touch::batch`), so a policy can
+//! answer all of them in one batched call per policy period. The scheduling (threads, the
+//! trials' recordings, what a failure discards) is `sim_touch::batch::run_batch`'s; this module
+//! converts the Python arguments, answers the trials' frames from Python (the GIL is released
+//! while the trials run and taken for each answer) and turns the batch's errors into Python
+//! exceptions.
 
 use std::path::PathBuf;
 
 use bilateral::{CommandFrame, ControllerConfig, Method, Mode, StateFrame};
 use pyo3::{exceptions::PyValueError, prelude::*, types::PyDict};
 use sim_touch::{
-    DriveSpec, Policy, PolicyTiming, Scenario, Trial, TrialSink, record::McapTrialSink,
+    DriveSpec, Policy, PolicyTiming, Scenario,
+    batch::{BatchError, BatchPolicy, BatchTrial, RecordTo, Round},
 };
 
-use crate::{PyNativePolicy, PyPolicy, finish, load_scenario, parse_law, sink_for, summary_dict};
+use crate::{
+    PyNativePolicy, PyPolicy, load_scenario, metadata, parse_law, record_error, summary_dict,
+};
 
 /// How the trials' policy is called.
 enum Answerer {
     /// No policy (teleoperation, hold).
     Nobody,
     /// One object: `act_batch(slaves) -> N commands`, optionally `reset(n)`.
-    Batched(Py<PyAny>),
+    Batched {
+        obj: Py<PyAny>,
+        /// The dims of its commands.
+        dims: u32,
+    },
     /// One policy per trial.
-    PerTrial(Vec<TrialPolicy>),
+    PerTrial {
+        policies: Vec<TrialPolicy>,
+        /// The dims of their commands.
+        dims: u32,
+    },
 }
 
 enum TrialPolicy {
@@ -28,52 +41,6 @@ enum TrialPolicy {
     Py(PyPolicy),
     /// `bilate_sim.NativePolicy`: stepped in Rust, no Python call.
     Native(Py<PyNativePolicy>),
-}
-
-/// One trial of the batch.
-struct Slot {
-    trial: Trial,
-    sink: Option<McapTrialSink>,
-    out: Option<PathBuf>,
-    /// The frame awaiting an answer this round, and the last one sent (ended trials repeat it).
-    frame: Option<StateFrame>,
-    last_slave: [f64; 9],
-}
-
-/// Removes the files of a batch that failed, so no half-written recording is left behind.
-fn discard(slots: Vec<Slot>) {
-    for s in slots {
-        drop(s.sink);
-        if let Some(p) = s.out {
-            let _ = std::fs::remove_file(p);
-        }
-    }
-}
-
-/// Advances every unfinished trial to its next policy frame, over `threads` threads.
-fn advance_all(slots: &mut [Slot], threads: usize) {
-    let advance = |chunk: &mut [Slot]| {
-        for s in chunk {
-            if s.trial.is_done() {
-                s.frame = None;
-                continue;
-            }
-            s.frame = s.trial.advance(s.sink.as_mut().map(|k| k as &mut dyn TrialSink));
-            if let Some(f) = &s.frame {
-                s.last_slave = f.slave;
-            }
-        }
-    };
-    let per = slots.len().div_ceil(threads.max(1)).max(1);
-    if threads <= 1 || slots.len() <= 1 {
-        advance(slots);
-        return;
-    }
-    std::thread::scope(|scope| {
-        for chunk in slots.chunks_mut(per) {
-            scope.spawn(move || advance(chunk));
-        }
-    });
 }
 
 fn empty_command(frame: &StateFrame, dims: u32) -> CommandFrame {
@@ -98,52 +65,62 @@ fn command_of(frame: &StateFrame, dims: u32, v: &[f64], i: usize) -> PyResult<Co
     Ok(c)
 }
 
-/// Answers this round's frames.
-fn answer_all(py: Python<'_>, slots: &mut [Slot], who: &mut Answerer, dims: u32) -> PyResult<()> {
-    match who {
-        Answerer::Nobody => Ok(()),
-        Answerer::Batched(obj) => {
-            let rows: Vec<Vec<f64>> = slots.iter().map(|s| s.last_slave.to_vec()).collect();
-            let out = obj.bind(py).call_method1("act_batch", (rows,))?;
-            let cmds: Vec<Vec<f64>> = out.extract().map_err(|_| {
-                PyValueError::new_err(
-                    "policy.act_batch must return a sequence of sequences of numbers",
-                )
-            })?;
-            if cmds.len() != slots.len() {
-                return Err(PyValueError::new_err(format!(
-                    "policy.act_batch returned {} commands for {} trials",
-                    cmds.len(),
-                    slots.len()
-                )));
-            }
-            for (i, (s, v)) in slots.iter_mut().zip(&cmds).enumerate() {
-                if let Some(f) = s.frame.take() {
-                    let c = command_of(&f, dims, v, i)?;
-                    s.trial.answer(c);
+impl BatchPolicy for Answerer {
+    type Error = PyErr;
+
+    /// Answers this round's frames, with the GIL.
+    fn answer(&mut self, round: &mut Round<'_>) -> PyResult<()> {
+        Python::attach(|py| self.answer_with(py, round))
+    }
+}
+
+impl Answerer {
+    fn answer_with(&mut self, py: Python<'_>, round: &mut Round<'_>) -> PyResult<()> {
+        match self {
+            Answerer::Nobody => Ok(()),
+            Answerer::Batched { obj, dims } => {
+                let rows: Vec<Vec<f64>> = round.slaves().map(|s| s.to_vec()).collect();
+                let out = obj.bind(py).call_method1("act_batch", (rows,))?;
+                let cmds: Vec<Vec<f64>> = out.extract().map_err(|_| {
+                    PyValueError::new_err(
+                        "policy.act_batch must return a sequence of sequences of numbers",
+                    )
+                })?;
+                if cmds.len() != round.len() {
+                    return Err(PyValueError::new_err(format!(
+                        "policy.act_batch returned {} commands for {} trials",
+                        cmds.len(),
+                        round.len()
+                    )));
                 }
+                for (i, v) in cmds.iter().enumerate() {
+                    if let Some(f) = round.frame(i) {
+                        let c = command_of(f, *dims, v, i)?;
+                        round.answer(i, c);
+                    }
+                }
+                Ok(())
             }
-            Ok(())
-        }
-        Answerer::PerTrial(policies) => {
-            for (s, p) in slots.iter_mut().zip(policies.iter_mut()) {
-                let Some(f) = s.frame.take() else { continue };
-                let c = match p {
-                    TrialPolicy::Py(p) => {
-                        let c = p.command(&f);
-                        if let Some(e) = p.error.take() {
-                            return Err(e);
+            Answerer::PerTrial { policies, dims } => {
+                for (i, p) in policies.iter_mut().enumerate() {
+                    let Some(f) = round.frame(i) else { continue };
+                    let c = match p {
+                        TrialPolicy::Py(p) => {
+                            let c = p.command(f);
+                            if let Some(e) = p.error.take() {
+                                return Err(e);
+                            }
+                            c
                         }
-                        c
-                    }
-                    TrialPolicy::Native(n) => {
-                        let mut n = n.bind(py).borrow_mut();
-                        command_of(&f, dims, &n.inner.step(&f.slave), 0)?
-                    }
-                };
-                s.trial.answer(c);
+                        TrialPolicy::Native(n) => {
+                            let mut n = n.bind(py).borrow_mut();
+                            command_of(f, *dims, &n.inner.step(&f.slave), 0)?
+                        }
+                    };
+                    round.answer(i, c);
+                }
+                Ok(())
             }
-            Ok(())
         }
     }
 }
@@ -156,7 +133,7 @@ fn answerer(py: Python<'_>, policy: Option<Py<PyAny>>, n: usize, dims: u32) -> P
         if b.hasattr("reset")? {
             b.call_method1("reset", (n,))?;
         }
-        return Ok(Answerer::Batched(obj));
+        return Ok(Answerer::Batched { obj, dims });
     }
     let items: Vec<Bound<'_, PyAny>> = b.extract().map_err(|_| {
         PyValueError::new_err(
@@ -185,7 +162,7 @@ fn answerer(py: Python<'_>, policy: Option<Py<PyAny>>, n: usize, dims: u32) -> P
             return Err(PyValueError::new_err(format!("policy[{i}] has no act(slave) method")));
         }
     }
-    Ok(Answerer::PerTrial(out))
+    Ok(Answerer::PerTrial { policies: out, dims })
 }
 
 /// The drive of a batch, and the dims of its commands.
@@ -267,61 +244,27 @@ pub(crate) fn run_batch<'py>(
     if n == 0 {
         return Ok(Vec::new());
     }
-    let dims = method.dims();
-    let mut who = answerer(py, policy, n, dims)?;
+    let mut who = answerer(py, policy, n, method.dims())?;
+    let trials: Vec<BatchTrial<'_>> = scs
+        .iter()
+        .zip(&seeds)
+        .map(|(sc, &seed)| BatchTrial {
+            scenario: sc,
+            seed,
+            record: out_dir.as_ref().map(|d| RecordTo {
+                out: d.join(format!("{}-{seed}.mcap", sc.name)),
+                metadata: metadata(sc, seed, drive),
+            }),
+        })
+        .collect();
     let controller = ControllerConfig::default();
-    let mut slots: Vec<Slot> = Vec::with_capacity(n);
-    for (sc, &seed) in scs.iter().zip(&seeds) {
-        let out = out_dir.as_ref().map(|d| d.join(format!("{}-{seed}.mcap", sc.name)));
-        let sink = match out.as_deref().map(|p| sink_for(p, sc, seed, drive)).transpose() {
-            Ok(s) => s,
-            Err(e) => {
-                discard(slots);
-                return Err(e);
-            }
-        };
-        let trial = match Trial::new(sc, spec, seed, &controller) {
-            Ok(t) => t,
-            Err(e) => {
-                drop(sink);
-                out.as_deref().map(std::fs::remove_file);
-                discard(slots);
-                return Err(PyValueError::new_err(format!("scenario {}: {e}", sc.name)));
-            }
-        };
-        slots.push(Slot { trial, sink, out, frame: None, last_slave: [0.0; 9] });
-    }
-    let threads = match threads {
-        0 => std::thread::available_parallelism().map_or(1, |t| t.get()),
-        t => t,
-    };
-    loop {
-        py.detach(|| advance_all(&mut slots, threads));
-        if slots.iter().all(|s| s.frame.is_none()) {
-            break;
+    let run = || sim_touch::batch::run_batch(&trials, spec, &controller, threads, &mut who);
+    match py.detach(run) {
+        Ok(summaries) => summaries.iter().map(|s| summary_dict(py, s)).collect(),
+        Err(BatchError::Policy(e)) => Err(e),
+        Err(BatchError::Trial { scenario, source, .. }) => {
+            Err(PyValueError::new_err(format!("scenario {scenario}: {source}")))
         }
-        if let Err(e) = answer_all(py, &mut slots, &mut who, dims) {
-            discard(slots);
-            return Err(e);
-        }
-    }
-    let mut results = Vec::with_capacity(n);
-    let mut finished = Vec::with_capacity(n);
-    for mut s in slots {
-        let summary = s.trial.finish(s.sink.as_mut().map(|k| k as &mut dyn TrialSink));
-        finished.push((summary, s.sink, s.out));
-    }
-    let mut failure = None;
-    for (summary, sink, out) in finished {
-        if let (Some(sink), Some(p)) = (sink, &out) {
-            if let Err(e) = finish(sink, p) {
-                failure.get_or_insert(e);
-            }
-        }
-        results.push(summary_dict(py, &summary)?);
-    }
-    match failure {
-        Some(e) => Err(e),
-        None => Ok(results),
+        Err(BatchError::Record { source, .. }) => Err(record_error(source)),
     }
 }

@@ -14,7 +14,9 @@ use pyo3::{
 };
 use recorder::RunMetadata;
 use sim_touch::{
-    Drive, Policy, PolicyTiming, Scenario, ScenarioError, TrialSummary, record::McapTrialSink,
+    Drive, Policy, PolicyTiming, Scenario, ScenarioError, TrialSummary,
+    record::McapTrialSink,
+    recording::{RecordError, TrialRecording, trial_metadata},
     run_trial as rust_run_trial,
 };
 
@@ -102,40 +104,41 @@ pub(crate) fn summary_dict<'py>(py: Python<'py>, s: &TrialSummary) -> PyResult<B
     Ok(d)
 }
 
-/// The MCAP sink of one trial, written to `out` (refused if it exists).
-pub(crate) fn sink_for(
+/// The recording of one trial to `out` (refused if it exists).
+pub(crate) fn recording_for(
     out: &std::path::Path,
     scenario: &Scenario,
     seed: u64,
     drive: &str,
-) -> PyResult<McapTrialSink> {
-    if out.exists() {
-        return Err(PyOSError::new_err(format!("out: {} exists; not overwriting", out.display())));
-    }
-    let meta = RunMetadata {
-        seed,
-        method: drive.to_owned(),
-        mode: drive.to_owned(),
-        scenario_name: scenario.name.clone(),
-        code_version: env!("CARGO_PKG_VERSION").to_owned(),
-        period_s: sim_touch::trial::PERIOD_S,
-        scenario_toml: scenario.to_toml(),
-        config_toml: format!("# bilate_sim.run_trial\nmethod = \"{drive}\"\nseed = {seed}\n"),
-        extra: Default::default(),
-    };
-    McapTrialSink::create(out, meta).map_err(|e| PyOSError::new_err(format!("out: {e}")))
+) -> PyResult<TrialRecording> {
+    TrialRecording::create(out, metadata(scenario, seed, drive)).map_err(record_error)
 }
 
-pub(crate) fn finish(sink: McapTrialSink, out: &std::path::Path) -> PyResult<()> {
-    match sink.finish() {
-        Ok((r, 0)) if r.failure.is_none() && r.dropped_records == 0 => Ok(()),
-        Ok((r, lost)) => Err(PyOSError::new_err(format!(
-            "out: {}: recording incomplete ({} records lost)",
-            out.display(),
-            lost + r.dropped_records
-        ))),
-        Err(e) => Err(PyOSError::new_err(format!("out: {e}"))),
-    }
+/// The self-description of a trial `bilate_sim` records.
+pub(crate) fn metadata(scenario: &Scenario, seed: u64, drive: &str) -> RunMetadata {
+    let config_toml = format!("# bilate_sim.run_trial\nmethod = \"{drive}\"\nseed = {seed}\n");
+    trial_metadata(scenario, seed, drive, config_toml)
+}
+
+/// A recording's error as the Python exception, naming the argument `out`.
+pub(crate) fn record_error(e: RecordError) -> PyErr {
+    PyOSError::new_err(match e {
+        RecordError::Exists(out) => format!("out: {} exists; not overwriting", out.display()),
+        RecordError::Incomplete { out, lost, .. } => {
+            format!("out: {}: recording incomplete ({lost} records lost)", out.display())
+        }
+        other => format!("out: {other}"),
+    })
+}
+
+/// Completes a recording; one that fails leaves no file.
+pub(crate) fn finish(recording: TrialRecording) -> PyResult<()> {
+    recording.finish().map_err(|e| {
+        if let Some(partial) = e.partial() {
+            let _ = std::fs::remove_file(partial);
+        }
+        record_error(e)
+    })
 }
 
 /// Checks a policy's period and latency [s] and the shared-control share.
@@ -180,15 +183,44 @@ fn run_trial<'py>(
     let sc = load_scenario(scenario)?;
     let method = parse_law(law)?;
     check_timing(period_s, latency_s, beta)?;
-    let mut sink = match &out {
-        Some(p) => Some(sink_for(p, &sc, seed, drive)?),
+    let mut recording = match &out {
+        Some(p) => Some(recording_for(p, &sc, seed, drive)?),
         None => None,
     };
-    let controller = ControllerConfig::default();
     let timing = PolicyTiming { period_s, latency_s };
+    let sink = recording.as_mut().map(TrialRecording::sink);
+    let summary = match simulate(py, &sc, drive, seed, policy, method, timing, beta, sink) {
+        Ok(s) => s,
+        Err(e) => {
+            if let Some(r) = recording {
+                r.discard();
+            }
+            return Err(e);
+        }
+    };
+    if let Some(r) = recording {
+        finish(r)?;
+    }
+    summary_dict(py, &summary)
+}
+
+/// The trial of `run_trial`, its arguments checked and converted.
+#[allow(clippy::too_many_arguments)]
+fn simulate(
+    py: Python<'_>,
+    sc: &Scenario,
+    drive: &str,
+    seed: u64,
+    policy: Option<Py<PyAny>>,
+    method: Method,
+    timing: PolicyTiming,
+    beta: f64,
+    sink: Option<&mut McapTrialSink>,
+) -> PyResult<TrialSummary> {
+    let controller = ControllerConfig::default();
     let run = |drive: Drive<'_>, sink: Option<&mut McapTrialSink>| {
         rust_run_trial(
-            &sc,
+            sc,
             drive,
             seed,
             &controller,
@@ -196,7 +228,8 @@ fn run_trial<'py>(
         )
         .map_err(|e| PyValueError::new_err(format!("scenario: {e}")))
     };
-    let summary = match drive {
+    let mut sink = sink;
+    Ok(match drive {
         "teleop-4ch" | "teleop-possym" | "hold" => {
             if policy.is_some() {
                 return Err(PyValueError::new_err(format!(
@@ -209,7 +242,7 @@ fn run_trial<'py>(
                 _ => None,
             };
             // No Python runs during the trial: let other Python threads go on.
-            py.detach(|| run(mode.map_or(Drive::Hold, Drive::Teleop), sink.as_mut()))?
+            py.detach(|| run(mode.map_or(Drive::Hold, Drive::Teleop), sink.take()))?
         }
         "autonomous" | "shared-4ch" => {
             let Some(obj) = policy else {
@@ -226,7 +259,7 @@ fn run_trial<'py>(
             } else {
                 Drive::Shared { policy: &mut p, timing, beta }
             };
-            let s = run(d, sink.as_mut())?;
+            let s = run(d, sink)?;
             if let Some(e) = p.error {
                 return Err(e);
             }
@@ -237,11 +270,7 @@ fn run_trial<'py>(
                 "drive must be one of {DRIVES}, got '{other}'"
             )));
         }
-    };
-    if let (Some(s), Some(p)) = (sink, &out) {
-        finish(s, p)?;
-    }
-    summary_dict(py, &summary)
+    })
 }
 
 /// The native Rust LSTM (`crates/policy`) over the same model folder as the torch policy:
