@@ -19,7 +19,7 @@ impl NativeBackend {
 
 impl Backend for NativeBackend {
     fn method(&self) -> &str {
-        self.policy.header().method.as_str()
+        self.policy.header().method.name()
     }
 
     fn reset(&mut self) -> Result<(), StepError> {

@@ -21,15 +21,13 @@ use sim_touch::{
 /// Drives accepted by `run_trial`.
 pub(crate) const DRIVES: &str = "teleop-4ch, teleop-possym, hold, autonomous, shared-4ch";
 
+/// `law=`: a name of `bilateral::Method`'s table; the error lists them all
+/// ("law must be sm-4ch, ss-4ch or sm-wo-force, got '…'").
 pub(crate) fn parse_law(law: &str) -> PyResult<Method> {
-    match law {
-        "sm-4ch" => Ok(Method::Sm4ch),
-        "ss-4ch" => Ok(Method::Ss4ch),
-        "sm-wo-force" => Ok(Method::SmWoForce),
-        other => Err(PyValueError::new_err(format!(
-            "law must be sm-4ch, ss-4ch or sm-wo-force, got '{other}'"
-        ))),
-    }
+    law.parse().map_err(|_| {
+        let [first @ .., last] = Method::NAMES;
+        PyValueError::new_err(format!("law must be {} or {last}, got '{law}'", first.join(", ")))
+    })
 }
 
 pub(crate) fn load_scenario(scenario: &str) -> PyResult<Scenario> {
@@ -263,7 +261,7 @@ impl PyNativePolicy {
     /// The model's method ("sm-4ch", "ss-4ch", "sm-wo-force").
     #[getter]
     fn method(&self) -> &'static str {
-        self.inner.header().method.as_str()
+        self.inner.header().method.name()
     }
 
     /// Forget the LSTM state (a new episode).

@@ -2,9 +2,50 @@
 //! wrong dimension can become a `ValidCommand`, and only a `ValidCommand` reaches a law.
 
 use dynamics::Vector3;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::{frames::CommandFrame, safety::SafetyLimits};
+
+/// Where the slave's command came from this period (`AppliedCommand::source`; recorded on
+/// `/slave/command` under [`CommandSource::name`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CommandSource {
+    /// The master's response (teleoperation).
+    Master,
+    /// A policy command frame.
+    Policy,
+    /// The hold target (also: position hold after a stale command).
+    Hold,
+    /// Safe stop: no position command (damping only).
+    SafeStop,
+    /// No command (sensor fault, or before the loop is armed).
+    None,
+}
+
+impl CommandSource {
+    /// Every source, in declaration order.
+    pub const ALL: [CommandSource; 5] =
+        [Self::Master, Self::Policy, Self::Hold, Self::SafeStop, Self::None];
+
+    /// The name in recordings and on the wire (`master`, `policy`, `hold`, `safe_stop`,
+    /// `none`; the serde spelling too).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Master => "master",
+            Self::Policy => "policy",
+            Self::Hold => "hold",
+            Self::SafeStop => "safe_stop",
+            Self::None => "none",
+        }
+    }
+
+    /// Parses [`name`](Self::name).
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|c| c.name() == s)
+    }
+}
 
 /// A raw command: θcmd, θ̇cmd, τcmd (τ ignored when `dims` = 6).
 #[derive(Debug, Clone, Copy, PartialEq)]

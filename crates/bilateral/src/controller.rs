@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::{
-    command::ValidCommand,
+    command::{CommandSource, ValidCommand},
     frames::Flags,
     gains::Gains,
     laws,
@@ -94,35 +94,6 @@ impl ControllerConfig {
             return Err(ControllerConfigError::Damping);
         }
         Ok(())
-    }
-}
-
-/// Where the slave's command came from this period.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CommandSource {
-    /// The master's response (teleoperation).
-    Master,
-    /// A policy command frame.
-    Policy,
-    /// The hold target.
-    Hold,
-    /// Safe stop: no position command.
-    SafeStop,
-    /// No command (sensor fault).
-    None,
-}
-
-impl CommandSource {
-    /// Name used in recordings.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Master => "master",
-            Self::Policy => "policy",
-            Self::Hold => "hold",
-            Self::SafeStop => "safe_stop",
-            Self::None => "none",
-        }
     }
 }
 

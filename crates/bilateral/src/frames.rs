@@ -1,15 +1,34 @@
 //! Fixed-size frames exchanged with policy clients over shared memory. `#[repr(C)]`, no
 //! pointers, mirrored field by field by `python/train/bilate/frames.py` (ctypes).
 //! Mode codes (4 = safe stop), flags, command limits, acceptance: `docs/ipc-contract.md`.
-//! Nine-vectors are ordered θ1..3, θ̇1..3, τ1..3.
+//! Nine-vectors are ordered θ1..3, θ̇1..3, τ1..3; [`nine`] and [`nine_of`] are the one place
+//! that packs them (state frames, replayed demonstrations, recordings' frame records).
 //!
 //! With the `iceoryx2` feature both frames derive iceoryx2's `ZeroCopySend` with the stable
 //! type names `bilate::StateFrame` / `bilate::CommandFrame` (the names the Python mirror's
 //! `type_name()` returns), so Rust and Python clients open the same services.
 
+use dynamics::Estimates;
+
 // The derive expands to `unsafe impl ZeroCopySend for …`: the trait must be in scope.
 #[cfg(feature = "iceoryx2")]
 use iceoryx2::prelude::ZeroCopySend;
+
+/// One device's 9-vector from its three joint triples: θ1..3 [rad], θ̇1..3 [rad/s], τ1..3
+/// [N m] — the layout of `StateFrame::slave`/`master`, `CommandFrame::cmd` and a policy's
+/// input and output.
+pub fn nine(theta: [f64; 3], dtheta: [f64; 3], tau: [f64; 3]) -> [f64; 9] {
+    let mut v = [0.0; 9];
+    v[..3].copy_from_slice(&theta);
+    v[3..6].copy_from_slice(&dtheta);
+    v[6..].copy_from_slice(&tau);
+    v
+}
+
+/// One device's 9-vector from its observer estimates: θ, θ̇ (pseudo-derivative), τres (RFOB).
+pub fn nine_of(e: &Estimates) -> [f64; 9] {
+    nine(e.theta.into(), e.dtheta.into(), e.tau_res.into())
+}
 
 /// Flag bits of `StateFrame::flags`.
 pub struct Flags;
@@ -52,6 +71,30 @@ pub struct StateFrame {
     pub slave: [f64; 9],
     /// Master θ [rad], θ̇ [rad/s], τres [N m].
     pub master: [f64; 9],
+}
+
+impl StateFrame {
+    /// The frame of one policy period: both devices' estimates packed by [`nine_of`].
+    pub fn from_estimates(
+        seq: u64,
+        time_ns: u64,
+        episode: u32,
+        mode: u32,
+        flags: u32,
+        slave: &Estimates,
+        master: &Estimates,
+    ) -> Self {
+        Self {
+            seq,
+            time_ns,
+            episode,
+            mode,
+            flags,
+            reserved: 0,
+            slave: nine_of(slave),
+            master: nine_of(master),
+        }
+    }
 }
 
 /// Client → daemon: the command answering one state frame.

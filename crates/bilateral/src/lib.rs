@@ -20,12 +20,12 @@ pub mod mode;
 pub mod safety;
 
 pub use arbiter::{Arbiter, Decision, Rejection, Transition};
-pub use command::{Command, CommandError, ValidCommand};
+pub use command::{Command, CommandError, CommandSource, ValidCommand};
 pub use controller::{
-    AppliedCommand, BilateralController, CommandSource, ControllerConfig, ControllerConfigError,
-    StepInput, StepOutput,
+    AppliedCommand, BilateralController, ControllerConfig, ControllerConfigError, StepInput,
+    StepOutput,
 };
-pub use frames::{CommandFrame, Flags, StateFrame};
+pub use frames::{CommandFrame, Flags, StateFrame, nine, nine_of};
 pub use gains::Gains;
-pub use mode::{Method, Mode};
+pub use mode::{Method, Mode, UnknownMethod};
 pub use safety::{SafetyLimits, Staleness, StalenessAction};

@@ -5,7 +5,8 @@
 use std::process::ExitCode;
 use std::time::Duration;
 
-use daemon::config::{ModeName, method_code, parse_method};
+use bilateral::Method;
+use daemon::config::ModeName;
 use ipc::{ControlClient, ControlRequest, RequestKind};
 
 /// Arguments of `ctl`.
@@ -53,10 +54,11 @@ pub fn main(args: Args) -> ExitCode {
             let Some(m) = ModeName::parse(mode) else {
                 return crate::fail(crate::EXIT_BAD_INPUT, format!("unknown mode `{mode}`"));
             };
-            let Some(me) = parse_method(method) else {
-                return crate::fail(crate::EXIT_BAD_INPUT, format!("unknown method `{method}`"));
+            let me = match method.parse::<Method>() {
+                Ok(me) => me,
+                Err(e) => return crate::fail(crate::EXIT_BAD_INPUT, e),
             };
-            ControlRequest::new(RequestKind::SetMode, m.code(), method_code(me))
+            ControlRequest::new(RequestKind::SetMode, m.code(), me.code())
         }
         Request::Estop => ControlRequest::new(RequestKind::EStop, 0, 0),
         Request::ResetEstop => ControlRequest::new(RequestKind::ResetEstop, 0, 0),

@@ -4,7 +4,10 @@
 use std::{path::PathBuf, process::ExitCode};
 
 use bilateral::{ControllerConfig, Method, Mode};
-use clap::{Args as ClapArgs, ValueEnum};
+use clap::{
+    Args as ClapArgs, ValueEnum,
+    builder::{PossibleValue, PossibleValuesParser, TypedValueParser},
+};
 use recorder::RunMetadata;
 use serde_json::json;
 use sim_touch::{
@@ -28,18 +31,17 @@ pub enum SimMethod {
     Autonomous,
 }
 
-/// How an autonomous command maps onto the slave law.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum SimLaw {
-    /// Slave→master command (θ, θ̇, τ).
-    #[value(name = "sm-4ch")]
-    Sm4ch,
-    /// Slave→slave command; τcmd = −τ̂s.
-    #[value(name = "ss-4ch")]
-    Ss4ch,
-    /// Position-only command.
-    #[value(name = "sm-wo-force")]
-    SmWoForce,
+/// `--law`: the method names of `bilateral::Method`'s table, each with what its command does
+/// to the slave law (clap lists and checks them as it would a `ValueEnum`'s).
+fn law_parser() -> impl clap::builder::TypedValueParser<Value = Method> {
+    let values = Method::ALL.map(|m| {
+        PossibleValue::new(m.name()).help(match m {
+            Method::Sm4ch => "Slave→master command (θ, θ̇, τ)",
+            Method::Ss4ch => "Slave→slave command; τcmd = −τ̂s",
+            Method::SmWoForce => "Position-only command",
+        })
+    });
+    PossibleValuesParser::new(values).map(|name| name.parse::<Method>().expect("a listed name"))
 }
 
 /// Arguments of `bilated sim`.
@@ -64,16 +66,8 @@ pub struct Args {
     #[arg(long)]
     replay: Option<PathBuf>,
     /// Autonomous: how the command maps onto the slave law.
-    #[arg(long, value_enum, default_value = "sm-4ch")]
-    law: SimLaw,
-}
-
-fn method_of(law: SimLaw) -> Method {
-    match law {
-        SimLaw::Sm4ch => Method::Sm4ch,
-        SimLaw::Ss4ch => Method::Ss4ch,
-        SimLaw::SmWoForce => Method::SmWoForce,
-    }
+    #[arg(long, value_parser = law_parser(), default_value_t = Method::Sm4ch)]
+    law: Method,
 }
 
 /// The master's (θ, θ̇, τres) every 20 ms of a recorded demonstration.
@@ -86,13 +80,7 @@ fn replay_frames(path: &PathBuf) -> Result<Vec<[f64; 9]>, String> {
         .master
         .iter()
         .step_by(20)
-        .map(|s| {
-            let mut v = [0.0; 9];
-            v[..3].copy_from_slice(&s.theta);
-            v[3..6].copy_from_slice(&s.dtheta);
-            v[6..].copy_from_slice(&s.tau_res);
-            v
-        })
+        .map(|s| bilateral::nine(s.theta, s.dtheta, s.tau_res))
         .collect())
 }
 
@@ -136,7 +124,7 @@ pub fn main(args: Args) -> ExitCode {
                 Ok(f) => f,
                 Err(e) => return fail(EXIT_BAD_INPUT, e),
             };
-            let method = method_of(args.law);
+            let method = args.law;
             let policy = replay.insert(ReplayPolicy::new(frames, 1.0, method.dims()));
             Drive::Autonomous { method, policy, timing: PolicyTiming::default() }
         }
@@ -152,7 +140,7 @@ pub fn main(args: Args) -> ExitCode {
             let config_toml = format!(
                 "# bilated sim\nmethod = \"{mode_name}\"\nseed = {}\nlaw = \"{}\"\n\n[controller]\n{}",
                 args.seed,
-                method_of(args.law).name(),
+                args.law.name(),
                 toml::to_string(&controller).unwrap_or_default()
             );
             let meta = RunMetadata {

@@ -99,47 +99,6 @@ impl ModeName {
     }
 }
 
-/// Method codes used in control requests and status.
-pub fn method_code(method: Method) -> u32 {
-    match method {
-        Method::Sm4ch => 0,
-        Method::Ss4ch => 1,
-        Method::SmWoForce => 2,
-    }
-}
-
-/// Inverse of [`method_code`].
-pub fn method_from_code(code: u32) -> Option<Method> {
-    [Method::Sm4ch, Method::Ss4ch, Method::SmWoForce].get(code as usize).copied()
-}
-
-/// `Method` spelled as `Method::name()` (`sm-4ch`, `ss-4ch`, `sm-wo-force`); bilateral's own
-/// serde spelling (`sm4ch`) differs from the names used on command lines.
-mod method_name {
-    use bilateral::Method;
-    use serde::{Deserialize, Deserializer, Serializer, de::Error};
-
-    pub const ALL: [Method; 3] = [Method::Sm4ch, Method::Ss4ch, Method::SmWoForce];
-
-    pub fn serialize<S: Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(m.name())
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Method, D::Error> {
-        let text = String::deserialize(d)?;
-        ALL.into_iter().find(|m| m.name() == text).ok_or_else(|| {
-            D::Error::custom(format!(
-                "unknown method `{text}`, expected one of `sm-4ch`, `ss-4ch`, `sm-wo-force`"
-            ))
-        })
-    }
-}
-
-/// Parses a method name (`sm-4ch`, `ss-4ch`, `sm-wo-force`).
-pub fn parse_method(name: &str) -> Option<Method> {
-    method_name::ALL.into_iter().find(|m| m.name() == name)
-}
-
 /// `[loop]`: the control loop.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -148,8 +107,8 @@ pub struct LoopConfig {
     pub period_s: f64,
     /// Mode at start.
     pub mode: ModeName,
-    /// Method of the autonomous mode (`sm-4ch`, `ss-4ch`, `sm-wo-force`).
-    #[serde(with = "method_name")]
+    /// Method of the autonomous mode (`sm-4ch`, `ss-4ch`, `sm-wo-force`: `bilateral::Method`'s
+    /// own serde names; an unknown one is refused naming it and the accepted ones).
     pub method: Method,
     /// Window of the `/loop_stats` records [s].
     pub stats_window_s: f64,

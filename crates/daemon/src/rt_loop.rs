@@ -121,14 +121,6 @@ pub struct RtLoop {
     throttle_drop: Throttle,
 }
 
-fn nine(e: &Estimates) -> [f64; 9] {
-    let mut v = [0.0; 9];
-    v[..3].copy_from_slice(e.theta.as_slice());
-    v[3..6].copy_from_slice(e.dtheta.as_slice());
-    v[6..].copy_from_slice(e.tau_res.as_slice());
-    v
-}
-
 impl RtLoop {
     /// A loop over these parts. The controller must be in the mode of `settings.mode`.
     #[allow(clippy::too_many_arguments)]
@@ -294,12 +286,10 @@ impl RtLoop {
     fn receive_commands(&mut self, t_ns: u64) {
         for _ in 0..self.settings.max_commands_per_iteration {
             let Some(frame) = self.io.receive_command() else { break };
+            // Logged at the time it arrived (the frame's own time is the answered state's).
             self.push(Record::CommandFrame(CommandFrameRecord {
-                seq: frame.seq,
                 time_ns: t_ns,
-                episode: frame.episode,
-                dims: frame.dims,
-                cmd: frame.cmd,
+                ..CommandFrameRecord::from(&frame)
             }));
             if self.selected != ModeName::Autonomous || self.estop {
                 continue;
@@ -375,16 +365,15 @@ impl RtLoop {
 
     fn publish_state(&mut self, t_ns: u64) {
         self.seq += 1;
-        let frame = StateFrame {
-            seq: self.seq,
-            time_ns: t_ns,
-            episode: self.arbiter.episode(),
-            mode: self.controller.mode().code(),
-            flags: self.last_flags,
-            reserved: 0,
-            slave: nine(&self.est_s),
-            master: nine(&self.est_m),
-        };
+        let frame = StateFrame::from_estimates(
+            self.seq,
+            t_ns,
+            self.arbiter.episode(),
+            self.controller.mode().code(),
+            self.last_flags,
+            &self.est_s,
+            &self.est_m,
+        );
         self.period_flags = 0;
         if self.io.publish_state(&frame) {
             self.counters.states_published += 1;
@@ -392,15 +381,7 @@ impl RtLoop {
             self.counters.state_publish_failures += 1;
         }
         self.arbiter.note_state(frame.seq, frame.time_ns);
-        self.push(Record::StateFrame(StateFrameRecord {
-            seq: frame.seq,
-            time_ns: frame.time_ns,
-            episode: frame.episode,
-            mode: frame.mode,
-            flags: frame.flags,
-            slave: frame.slave,
-            master: frame.master,
-        }));
+        self.push(Record::StateFrame(StateFrameRecord::from(&frame)));
     }
 
     fn flush_window(&mut self, t_ns: u64) {

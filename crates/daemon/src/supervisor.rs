@@ -17,7 +17,7 @@ use std::sync::mpsc;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use bilateral::{Arbiter, BilateralController, ControllerConfigError};
+use bilateral::{Arbiter, BilateralController, ControllerConfigError, Method};
 use ipc::{
     ControlError, ControlRequest, ControlResponse, ControlServer, ControlServerError,
     IceoryxPolicyIo, LoopStatus, NodeError, PolicyIo, PolicyIoOpenError, RequestKind, SweepReport,
@@ -28,7 +28,7 @@ use thiserror::Error;
 use crate::access;
 use crate::backend;
 use crate::clock::MonotonicClock;
-use crate::config::{DaemonConfig, ModeName, method_from_code};
+use crate::config::{DaemonConfig, ModeName};
 use crate::events::{self, EventPoolFiller};
 use crate::io_thread::{IoThreadError, ThreadedPolicyIo};
 use crate::notify::{self, Notifier};
@@ -408,7 +408,7 @@ impl Control<'_> {
             }
             RequestKind::SetMode => {
                 let mode = ModeName::from_code(request.arg);
-                let method = method_from_code(request.arg2);
+                let method = Method::from_code(request.arg2);
                 match (mode, method) {
                     (Some(mode), Some(method)) => {
                         let r = self.ask(LoopRequest::SetMode(mode, method));

@@ -148,7 +148,7 @@ fn daemon_path() -> Trace {
     let t0 = published[0].time_ns;
     let k = |t_ns: u64| (t_ns - t0) / MS;
     Trace {
-        runs: runs(rec.commands.iter().map(|c| (k(c.t_ns), c.source.as_str()))),
+        runs: runs(rec.commands.iter().map(|c| (k(c.t_ns), c.source.name()))),
         events: rec
             .events
             .iter()

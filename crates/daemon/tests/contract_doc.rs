@@ -11,7 +11,7 @@ use std::collections::BTreeSet;
 use std::mem::{align_of, offset_of, size_of};
 
 use bilateral::{CommandFrame, Flags, Method, Mode, StateFrame};
-use daemon::config::{DaemonConfig, IpcConfig, ModeName, method_from_code};
+use daemon::config::{DaemonConfig, IpcConfig, ModeName};
 use doc::{DOC, check_layout, code_rows, codes, int, name, section, spans, table};
 use iceoryx2::prelude::ZeroCopySend;
 use ipc::{
@@ -294,7 +294,7 @@ fn the_request_error_state_mode_and_method_codes_are_the_documented_ones() {
     let methods = code_rows(&table("code | method"));
     assert_eq!(methods.len(), 3);
     for (code, spelled) in &methods {
-        assert_eq!(method_from_code(*code).unwrap().name(), spelled);
+        assert_eq!(Method::from_code(*code).unwrap().name(), spelled);
     }
-    assert_eq!(method_from_code(3), None);
+    assert_eq!(Method::from_code(3), None);
 }

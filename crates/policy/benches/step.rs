@@ -36,7 +36,7 @@ fn percentiles(method: Method) {
     let p = |q: f64| times[((times.len() - 1) as f64 * q) as usize] as f64 / 1000.0;
     println!(
         "policy step {}: p50 {:.2} µs, p90 {:.2} µs, p99 {:.2} µs (100000 steps)",
-        method.as_str(),
+        method.name(),
         p(0.5),
         p(0.9),
         p(0.99)
@@ -48,7 +48,7 @@ fn bench(c: &mut Criterion) {
         let (_dir, mut policy) = load(method);
         let xs = inputs(1024);
         let mut i = 0;
-        c.bench_function(&format!("policy_step_{}", method.as_str()), |b| {
+        c.bench_function(&format!("policy_step_{}", method.name()), |b| {
             b.iter(|| {
                 i = (i + 1) % xs.len();
                 black_box(policy.step(black_box(&xs[i])))

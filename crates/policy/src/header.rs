@@ -23,50 +23,21 @@ pub const MAX_HIDDEN: usize = 4096;
 /// Largest accepted `num_layers` (as the Python loader).
 pub const MAX_LAYERS: usize = 16;
 
-/// Learning method: what the model maps (paper Table III).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Method {
-    /// Slave (θ, θ̇, τ) → master (θ, θ̇, τ) 20 ms later.
-    Sm4ch,
-    /// Slave (θ, θ̇, τ) → slave (θ, θ̇, τ) 20 ms later (the daemon negates τ for the command).
-    Ss4ch,
-    /// Slave (θ, θ̇) → master (θ, θ̇) 20 ms later (6-dim).
-    SmWoForce,
+/// Learning method: what the model maps (paper Table III) — bilateral's `Method`, the
+/// workspace's one table of method names (`model.json`'s `method` is parsed through it):
+/// SM-4CH slave (θ, θ̇, τ) → master 20 ms later, SS-4CH → slave (the daemon negates τ for the
+/// command), SM-w/o-Force slave (θ, θ̇) → master (θ, θ̇) (6-dim).
+pub use bilateral::Method;
+
+/// Input (= output) dimension of `method`'s model: 9, or 6 for SM-w/o-Force.
+pub fn model_dims(method: Method) -> usize {
+    method.dims() as usize
 }
 
-impl Method {
-    /// From the model.json spelling ("sm-4ch", "ss-4ch", "sm-wo-force").
-    pub fn parse(text: &str) -> Option<Self> {
-        match text {
-            "sm-4ch" => Some(Self::Sm4ch),
-            "ss-4ch" => Some(Self::Ss4ch),
-            "sm-wo-force" => Some(Self::SmWoForce),
-            _ => None,
-        }
-    }
-
-    /// The model.json spelling.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Sm4ch => "sm-4ch",
-            Self::Ss4ch => "ss-4ch",
-            Self::SmWoForce => "sm-wo-force",
-        }
-    }
-
-    /// Input (= output) dimension: 9, or 6 for SM-w/o-Force.
-    pub fn dims(self) -> usize {
-        match self {
-            Self::SmWoForce => 6,
-            _ => 9,
-        }
-    }
-
-    /// Per-channel sign of the residual base applied to the slave state:
-    /// SM-4CH (θs, θ̇s, −τs), SS-4CH (θs, θ̇s, τs), SM-w/o-Force (θs, θ̇s).
-    pub fn residual_sign(self, channel: usize) -> f64 {
-        if self == Self::Sm4ch && channel >= 6 { -1.0 } else { 1.0 }
-    }
+/// Per-channel sign of the residual base applied to the slave state:
+/// SM-4CH (θs, θ̇s, −τs), SS-4CH (θs, θ̇s, τs), SM-w/o-Force (θs, θ̇s).
+pub fn residual_sign(method: Method, channel: usize) -> f64 {
+    if method == Method::Sm4ch && channel >= 6 { -1.0 } else { 1.0 }
 }
 
 /// What the network's denormalised output is.
@@ -209,8 +180,7 @@ impl ModelHeader {
         }
         let raw: RawHeader = serde_json::from_value(value).map_err(json_err)?;
 
-        let method = Method::parse(&raw.method)
-            .ok_or_else(|| header_err(format!("unknown method {:?}", raw.method)))?;
+        let method: Method = raw.method.parse().map_err(|e| header_err(format!("{e}")))?;
         let target = Target::parse(&raw.target)
             .ok_or_else(|| header_err(format!("unknown target {:?}", raw.target)))?;
         for (key, found, expected) in [
@@ -222,13 +192,11 @@ impl ModelHeader {
                 return Err(header_err(format!("{key} is {found:?}, expected {expected:?}")));
             }
         }
-        let dims = method.dims();
+        let dims = model_dims(method);
         if raw.input_dim != dims || raw.output_dim != dims {
             return Err(header_err(format!(
-                "method {} needs {dims} → {dims} dims, model.json says {} → {}",
-                method.as_str(),
-                raw.input_dim,
-                raw.output_dim
+                "method {method} needs {dims} → {dims} dims, model.json says {} → {}",
+                raw.input_dim, raw.output_dim
             )));
         }
         if !(1..=MAX_HIDDEN).contains(&raw.hidden_size)

@@ -306,7 +306,7 @@ impl NativePolicy {
         for i in 0..self.header.output_dim {
             let mut value = f64::from(self.y[i]) * tnorm.scale[i] + tnorm.offset[i];
             if residual {
-                value += slave[i] * method.residual_sign(i);
+                value += slave[i] * crate::header::residual_sign(method, i);
             }
             command[i] = value;
         }

@@ -7,32 +7,11 @@ use safetensors::{Dtype, tensor::TensorView};
 
 use crate::header::{
     FORMAT, FORMAT_VERSION, GATE_ORDER, HEADER_FILE, Method, WEIGHTS_DTYPE, WEIGHTS_FILE,
+    model_dims,
 };
 
-/// A small deterministic generator (SplitMix64): the same seed gives the same model.
-#[derive(Debug, Clone)]
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    /// Seeded generator.
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-
-    /// Next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [-1, 1).
-    pub fn symmetric(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-}
+/// The workspace's seeded generator (`dynamics::rng`): the same seed gives the same model.
+pub use dynamics::SplitMix64;
 
 /// What to write.
 #[derive(Debug, Clone)]
@@ -57,7 +36,7 @@ impl SyntheticModel {
 
     /// The model.json object this model gets.
     pub fn header_json(&self, rng: &mut SplitMix64) -> serde_json::Value {
-        let dims = self.method.dims();
+        let dims = model_dims(self.method);
         let mut norm = |spread: f64| {
             let offset: Vec<f64> = (0..dims).map(|_| 0.5 * rng.symmetric()).collect();
             let scale: Vec<f64> =
@@ -68,7 +47,7 @@ impl SyntheticModel {
         serde_json::json!({
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
-            "method": self.method.as_str(),
+            "method": self.method.name(),
             "target": self.target,
             "input_dim": dims,
             "output_dim": dims,
@@ -87,7 +66,7 @@ impl SyntheticModel {
 
     /// Tensors (name, shape, f32 values) with PyTorch's default init range ±1/√H.
     pub fn tensors(&self, rng: &mut SplitMix64) -> Vec<(String, Vec<usize>, Vec<f32>)> {
-        let (h, dims) = (self.hidden_size, self.method.dims());
+        let (h, dims) = (self.hidden_size, model_dims(self.method));
         let bound = 1.0 / (h as f64).sqrt();
         let mut fill =
             |n: usize| (0..n).map(|_| (bound * rng.symmetric()) as f32).collect::<Vec<_>>();

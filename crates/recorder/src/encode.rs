@@ -143,7 +143,7 @@ fn command(c: &CommandSample, b: &mut JsonBuf) {
     b.raw("{\"t_ns\":");
     b.u64(c.t_ns);
     b.raw(",\"source\":\"");
-    b.raw(c.source.as_str());
+    b.raw(c.source.name());
     b.raw("\",\"theta\":");
     b.f64_array(&c.theta);
     b.raw(",\"dtheta\":");

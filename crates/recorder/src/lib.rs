@@ -17,6 +17,7 @@ pub mod config;
 pub mod decode;
 pub mod descriptor;
 pub mod encode;
+mod from_control;
 mod json;
 pub mod output;
 pub mod proto;

@@ -157,7 +157,7 @@ impl ProtoEncoder {
     fn command(&mut self, c: &CommandSample) {
         let m = &mut self.command;
         m.t_ns = c.t_ns;
-        fill_str(&mut m.source, c.source.as_str());
+        fill_str(&mut m.source, c.source.name());
         fill(&mut m.theta, &c.theta);
         fill(&mut m.dtheta, &c.dtheta);
         fill(&mut m.tau, &c.tau);

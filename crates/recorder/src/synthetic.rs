@@ -14,40 +14,8 @@ use crate::types::{
     EventKind, EventRecord, LoopStatsRecord, Percentiles, Record, StateFrameRecord, WorldSample,
 };
 
-/// SplitMix64: a tiny seeded generator (deterministic test data, cut offsets).
-#[derive(Debug, Clone)]
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    /// A generator seeded with `seed`.
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-
-    /// Next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// Uniform in [lo, hi).
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next_f64()
-    }
-
-    /// Uniform integer in [0, n).
-    pub fn below(&mut self, n: u64) -> u64 {
-        self.next_u64() % n.max(1)
-    }
-}
+/// The workspace's seeded generator (`dynamics::rng`; deterministic test data, cut offsets).
+pub use dynamics::SplitMix64;
 
 /// What to generate.
 #[derive(Debug, Clone, PartialEq)]
@@ -214,13 +182,7 @@ impl Trial {
         }
         if self.spec.frame_every_ms > 0 && k % self.spec.frame_every_ms == 0 {
             let seq = k / self.spec.frame_every_ms;
-            let pack = |s: &DeviceSample| {
-                let mut v = [0.0; 9];
-                v[..3].copy_from_slice(&s.theta);
-                v[3..6].copy_from_slice(&s.dtheta);
-                v[6..].copy_from_slice(&s.tau_res);
-                v
-            };
+            let pack = |s: &DeviceSample| bilateral::nine(s.theta, s.dtheta, s.tau_res);
             self.pending.push_back(Record::StateFrame(StateFrameRecord {
                 seq,
                 time_ns: t_ns,

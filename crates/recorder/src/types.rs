@@ -1,4 +1,5 @@
-//! The recorder's own message types: plain structs, no dependency on other bilate crates.
+//! The recorder's own message types: plain structs. Only `CommandSource` is bilateral's (the
+//! controller's enum, re-exported); `from_control` builds records from bilateral's values.
 //!
 //! Every fixed-size record ([`DeviceSample`], [`CommandSample`], [`StateFrameRecord`],
 //! [`CommandFrameRecord`], [`LoopStatsRecord`]) owns no heap memory, so moving one through the
@@ -54,47 +55,9 @@ pub struct DeviceSample {
     pub tau_motor: [f64; 3],
 }
 
-/// Where the slave's command came from in a sample.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum CommandSource {
-    /// Teleoperation: the master's state.
-    Master,
-    /// The learned policy's prediction.
-    Policy,
-    /// Position hold after a stale command.
-    Hold,
-    /// Safe stop (damping only).
-    SafeStop,
-    /// No command (e.g. before the loop is armed).
-    None,
-}
-
-impl CommandSource {
-    /// Every source, in declaration order.
-    pub const ALL: [CommandSource; 5] = [
-        CommandSource::Master,
-        CommandSource::Policy,
-        CommandSource::Hold,
-        CommandSource::SafeStop,
-        CommandSource::None,
-    ];
-
-    /// The JSON spelling (`master`, `policy`, `hold`, `safe_stop`, `none`).
-    pub fn as_str(self) -> &'static str {
-        match self {
-            CommandSource::Master => "master",
-            CommandSource::Policy => "policy",
-            CommandSource::Hold => "hold",
-            CommandSource::SafeStop => "safe_stop",
-            CommandSource::None => "none",
-        }
-    }
-
-    /// Parses the JSON spelling.
-    pub fn parse(s: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|c| c.as_str() == s)
-    }
-}
+/// Where the slave's command came from in a sample: bilateral's own enum (one definition; its
+/// `name()` is the recorded spelling, `parse()` reads it back).
+pub use bilateral::CommandSource;
 
 /// The command the slave law actually used in one sample (`/slave/command`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -391,7 +354,7 @@ mod tests {
             assert_eq!(EventKind::parse(k.as_str()), Some(k));
         }
         for c in CommandSource::ALL {
-            assert_eq!(CommandSource::parse(c.as_str()), Some(c));
+            assert_eq!(CommandSource::parse(c.name()), Some(c));
         }
         assert_eq!(EventKind::parse("nope"), None);
     }

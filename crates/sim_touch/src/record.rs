@@ -1,25 +1,24 @@
 //! Recording a lock-step trial to MCAP (feature `record`): a `TrialSink` that turns every
 //! 1 ms sample into the channels of `docs/recording-spec.md`. The writer runs on its own
 //! thread (`recorder::Recorder`); the trial hands records over the bounded queue and waits
-//! for room when it is full, because a lock-step trial must not lose data.
+//! for room when it is full, because a lock-step trial must not lose data. Device, command and
+//! frame records are built by recorder's own conversions (`DeviceSample::from_estimates`,
+//! `CommandSample::from_applied`, `From<&StateFrame>`, `From<&CommandFrame>`), the ones the
+//! daemon uses; only the `/world` sample is this crate's.
 
 use std::path::Path;
 
-use dynamics::{Estimates, Vector3};
+use dynamics::Vector3;
 use recorder::{
-    BodyPose, CommandFrameRecord, CommandSample, ContactForce, Device, DeviceSample, EventKind,
-    EventRecord, Record, RecordSink, Recorder, RecorderConfig, RecorderReport, RunMetadata,
-    StartError, StateFrameRecord, StopError, WorldSample,
+    BodyPose, CommandSample, ContactForce, Device, DeviceSample, EventKind, EventRecord, Record,
+    RecordSink, Recorder, RecorderConfig, RecorderReport, RunMetadata, StartError, StopError,
+    WorldSample,
 };
 
 use crate::{
     trial::{Sample, TrialSink},
     world::{Contacts, World},
 };
-
-fn arr(v: &Vector3<f64>) -> [f64; 3] {
-    [v[0], v[1], v[2]]
-}
 
 /// Steps per unit of the world channel's binary quanta: positions to 2⁻²³ m (0.12 µm),
 /// velocities to 2⁻²⁰ m/s (0.95 µm/s), forces to 2⁻²⁰ N (0.95 µN).
@@ -42,36 +41,6 @@ fn rounded(v: &Vector3<f64>, steps_per_unit: f64) -> [f64; 3] {
 
 fn force(x: f64) -> f64 {
     quantized(x, FORCE_STEPS_PER_N)
-}
-
-fn device(
-    t_ns: u64,
-    device: Device,
-    e: &Estimates,
-    tau_ref: &Vector3<f64>,
-    tau_motor: &Vector3<f64>,
-) -> Record {
-    Record::Device(DeviceSample {
-        t_ns,
-        device,
-        theta: arr(&e.theta),
-        dtheta: arr(&e.dtheta),
-        tau_res: arr(&e.tau_res),
-        tau_ref: arr(tau_ref),
-        tau_dis: arr(&e.tau_dis),
-        tau_motor: arr(tau_motor),
-    })
-}
-
-fn command_source(s: bilateral::CommandSource) -> recorder::CommandSource {
-    use bilateral::CommandSource as B;
-    match s {
-        B::Master => recorder::CommandSource::Master,
-        B::Policy => recorder::CommandSource::Policy,
-        B::Hold => recorder::CommandSource::Hold,
-        B::SafeStop => recorder::CommandSource::SafeStop,
-        B::None => recorder::CommandSource::None,
-    }
 }
 
 fn event_kind(kind: &str) -> EventKind {
@@ -162,41 +131,30 @@ impl TrialSink for McapTrialSink {
     fn sample(&mut self, s: &Sample<'_>) {
         let t_ns = (s.t_s * 1e9).round() as u64;
         let st = s.step;
-        self.push(device(
+        let (m, sl) = (&s.report.master, &s.report.slave);
+        let master = DeviceSample::from_estimates(
             t_ns,
             Device::Master,
             &st.est_m,
             &st.tau_ref_m,
-            &s.report.master.tau_motor,
-        ));
-        self.push(device(t_ns, Device::Slave, &st.est_s, &st.tau_ref_s, &s.report.slave.tau_motor));
-        self.push(Record::Command(CommandSample {
+            &m.tau_motor,
+        );
+        let slave = DeviceSample::from_estimates(
             t_ns,
-            source: command_source(st.applied.source),
-            theta: arr(&st.applied.theta),
-            dtheta: arr(&st.applied.dtheta),
-            tau: arr(&st.applied.tau),
-        }));
+            Device::Slave,
+            &st.est_s,
+            &st.tau_ref_s,
+            &sl.tau_motor,
+        );
+        self.push(Record::Device(master));
+        self.push(Record::Device(slave));
+        self.push(Record::Command(CommandSample::from_applied(t_ns, &st.applied)));
         self.push(Record::World(world_sample(s.world, &s.report.contacts, t_ns)));
         if let Some(f) = s.state_frame {
-            self.push(Record::StateFrame(StateFrameRecord {
-                seq: f.seq,
-                time_ns: f.time_ns,
-                episode: f.episode,
-                mode: f.mode,
-                flags: f.flags,
-                slave: f.slave,
-                master: f.master,
-            }));
+            self.push(Record::StateFrame(f.into()));
         }
         if let Some(f) = s.command_frame {
-            self.push(Record::CommandFrame(CommandFrameRecord {
-                seq: f.seq,
-                time_ns: f.time_ns,
-                episode: f.episode,
-                dims: f.dims,
-                cmd: f.cmd,
-            }));
+            self.push(Record::CommandFrame(f.into()));
         }
         // Saturation and joint-limit episodes become events when they start.
         let sat = st.flags & bilateral::Flags::SATURATED != 0;

@@ -24,14 +24,7 @@ impl MasterRecorder {
 impl TrialSink for MasterRecorder {
     fn sample(&mut self, s: &Sample<'_>) {
         if self.k % self.every == 0 {
-            let e = &s.step.est_m;
-            let mut v = [0.0; 9];
-            for i in 0..3 {
-                v[i] = e.theta[i];
-                v[3 + i] = e.dtheta[i];
-                v[6 + i] = e.tau_res[i];
-            }
-            self.frames.push(v);
+            self.frames.push(bilateral::nine_of(&s.step.est_m));
         }
         self.k += 1;
     }

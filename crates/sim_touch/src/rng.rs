@@ -1,39 +1,38 @@
-//! A small deterministic random generator (SplitMix64): all human variation and object
-//! placement come from the trial seed through it, so a seed fixes a trial bit for bit.
+//! The trial's random streams: all human variation and object placement come from the trial
+//! seed through them, so a seed fixes a trial bit for bit. The generator is the workspace's
+//! one SplitMix64 (`dynamics::rng`); this module adds the per-stream seeding and the normal
+//! draw.
 
-use dynamics::math;
+use dynamics::{SplitMix64, math};
 
-/// SplitMix64 (Steele, Lea, Flood 2014): 64-bit state, full period, good mixing.
+/// One stream of the trial seed: SplitMix64 seeded with `seed ^ stream · 0xD1B5_4A32_D192_ED03`,
+/// one draw discarded.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Rng {
-    state: u64,
+    inner: SplitMix64,
 }
 
 impl Rng {
     /// A generator for `seed`, decorrelated per `stream` (e.g. partner vs operator).
     pub fn new(seed: u64, stream: u64) -> Self {
-        let mut r = Self { state: seed ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03) };
-        r.next_u64();
-        r
+        let mut inner = SplitMix64::new(seed ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03));
+        inner.next_u64();
+        Self { inner }
     }
 
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.inner.next_u64()
     }
 
     /// Uniform in [0, 1).
     pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+        self.inner.next_f64()
     }
 
     /// Uniform in [lo, hi).
     pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
+        self.inner.range(lo, hi)
     }
 
     /// Standard normal (Box–Muller).

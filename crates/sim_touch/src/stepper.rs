@@ -100,26 +100,9 @@ fn seq_window(every: u64, latency: u64) -> usize {
     (latency.div_ceil(every) as usize + 1).clamp(8, arbiter::MAX_SEQ_WINDOW)
 }
 
+/// The trial's frames carry episode 0.
 fn frame_of(seq: u64, t_s: f64, out: &StepOutput, mode: Mode) -> StateFrame {
-    let pack = |e: &dynamics::Estimates| {
-        let mut v = [0.0; 9];
-        for i in 0..3 {
-            v[i] = e.theta[i];
-            v[3 + i] = e.dtheta[i];
-            v[6 + i] = e.tau_res[i];
-        }
-        v
-    };
-    StateFrame {
-        seq,
-        time_ns: time_ns(t_s),
-        episode: 0,
-        mode: mode.code(),
-        flags: out.flags,
-        reserved: 0,
-        slave: pack(&out.est_s),
-        master: pack(&out.est_m),
-    }
+    StateFrame::from_estimates(seq, time_ns(t_s), 0, mode.code(), out.flags, &out.est_s, &out.est_m)
 }
 
 fn judge_input<'a>(world: &World, report: &'a PeriodReport) -> JudgeInput<'a> {

@@ -5,10 +5,9 @@ use std::sync::atomic::Ordering;
 
 use bilateral::{Flags, StalenessAction, StepOutput};
 use dynamics::Estimates;
-use recorder::{CommandSample, CommandSource, Device, DeviceSample, EventKind, Record};
+use recorder::{CommandSample, Device, DeviceSample, EventKind, Record};
 
 use super::RtLoop;
-use crate::config::method_code;
 use ipc::{CommandState, LoopStatus};
 
 /// Minimum spacing of repeated events of one kind [ns].
@@ -27,16 +26,6 @@ impl Throttle {
             self.last_ns = Some(t_ns);
         }
         ok
-    }
-}
-
-fn source(s: bilateral::CommandSource) -> CommandSource {
-    match s {
-        bilateral::CommandSource::Master => CommandSource::Master,
-        bilateral::CommandSource::Policy => CommandSource::Policy,
-        bilateral::CommandSource::Hold => CommandSource::Hold,
-        bilateral::CommandSource::SafeStop => CommandSource::SafeStop,
-        bilateral::CommandSource::None => CommandSource::None,
     }
 }
 
@@ -95,26 +84,13 @@ impl RtLoop {
         if self.sink.is_none() {
             return;
         }
-        let device = |device, e: &Estimates, tau: &dynamics::Vector3<f64>| DeviceSample {
-            t_ns,
-            device,
-            theta: e.theta.into(),
-            dtheta: e.dtheta.into(),
-            tau_res: e.tau_res.into(),
-            tau_ref: (*tau).into(),
-            tau_dis: e.tau_dis.into(),
-            tau_motor: (*tau).into(),
+        // τmotor = τref: bilateral exposes only the saturated reference (README, Recording).
+        let device = |device, e: &Estimates, tau: &dynamics::Vector3<f64>| {
+            DeviceSample::from_estimates(t_ns, device, e, tau, tau)
         };
         self.push(Record::Device(device(Device::Master, &out.est_m, &out.tau_ref_m)));
         self.push(Record::Device(device(Device::Slave, &out.est_s, &out.tau_ref_s)));
-        let a = &out.applied;
-        self.push(Record::Command(CommandSample {
-            t_ns,
-            source: source(a.source),
-            theta: a.theta.into(),
-            dtheta: a.dtheta.into(),
-            tau: a.tau.into(),
-        }));
+        self.push(Record::Command(CommandSample::from_applied(t_ns, &out.applied)));
     }
 
     /// A status snapshot now.
@@ -127,7 +103,7 @@ impl RtLoop {
             time_ns: self.t_ns,
             mode: self.controller.mode().code(),
             selected_mode: self.selected.code(),
-            method: method_code(self.method),
+            method: self.method.code(),
             flags: self.last_flags,
             command_state: command_state(self.arbiter.state()) as u32,
             estop: u32::from(self.estop),
