@@ -17,6 +17,11 @@
 use std::collections::BTreeMap;
 use std::io::{self, Write};
 
+use fields::{Fields, len_u32, record};
+
+mod fields;
+mod summary;
+
 /// The file's first and last eight bytes.
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
@@ -51,57 +56,6 @@ pub(crate) struct ChunkOptions {
     pub compress: bool,
     /// zstd level.
     pub zstd_level: i32,
-}
-
-/// Little-endian field writers over a byte buffer (the MCAP primitive types).
-trait Fields {
-    fn u8(&mut self, v: u8);
-    fn u16(&mut self, v: u16);
-    fn u32(&mut self, v: u32);
-    fn u64(&mut self, v: u64);
-    fn string(&mut self, s: &str);
-    fn string_map(&mut self, map: &BTreeMap<String, String>);
-}
-
-impl Fields for Vec<u8> {
-    fn u8(&mut self, v: u8) {
-        self.push(v);
-    }
-    fn u16(&mut self, v: u16) {
-        self.extend_from_slice(&v.to_le_bytes());
-    }
-    fn u32(&mut self, v: u32) {
-        self.extend_from_slice(&v.to_le_bytes());
-    }
-    fn u64(&mut self, v: u64) {
-        self.extend_from_slice(&v.to_le_bytes());
-    }
-    fn string(&mut self, s: &str) {
-        self.u32(len_u32(s.len()));
-        self.extend_from_slice(s.as_bytes());
-    }
-    fn string_map(&mut self, map: &BTreeMap<String, String>) {
-        let bytes: usize = map.iter().map(|(k, v)| 8 + k.len() + v.len()).sum();
-        self.u32(len_u32(bytes));
-        for (k, v) in map {
-            self.string(k);
-            self.string(v);
-        }
-    }
-}
-
-fn len_u32(n: usize) -> u32 {
-    u32::try_from(n).expect("an MCAP string, map or schema is under 4 GiB")
-}
-
-/// Appends one record: opcode, length, then what `body` writes.
-fn record(buf: &mut Vec<u8>, opcode: u8, body: impl FnOnce(&mut Vec<u8>)) {
-    buf.u8(opcode);
-    let len_at = buf.len();
-    buf.u64(0);
-    body(buf);
-    let len = (buf.len() - len_at - 8) as u64;
-    buf[len_at..len_at + 8].copy_from_slice(&len.to_le_bytes());
 }
 
 struct SchemaRecord {
@@ -391,104 +345,6 @@ impl<W: Write> McapFile<W> {
         Ok(())
     }
 
-    /// Closes the last chunk, writes data end, the summary section, the footer and the magic,
-    /// and flushes.
-    pub(crate) fn finish(&mut self) -> io::Result<()> {
-        self.close_chunk()?;
-        let mut data_end = Vec::new();
-        let crc = self.data_crc.clone().finalize();
-        record(&mut data_end, op::DATA_END, |b| b.u32(crc));
-        self.write_raw(&data_end)?;
-
-        let summary_start = self.position;
-        let mut s = Vec::new();
-        let mut offsets: Vec<(u8, u64, u64)> = Vec::new();
-        let mut group = |s: &mut Vec<u8>, opcode: u8, write: &dyn Fn(&mut Vec<u8>)| {
-            let start = s.len();
-            write(s);
-            if s.len() > start {
-                offsets.push((opcode, summary_start + start as u64, (s.len() - start) as u64));
-            }
-        };
-        group(&mut s, op::SCHEMA, &|s| self.schemas.iter().for_each(|x| schema_record(s, x)));
-        group(&mut s, op::CHANNEL, &|s| self.channels.iter().for_each(|x| channel_record(s, x)));
-        group(&mut s, op::STATISTICS, &|s| self.statistics_record(s));
-        group(&mut s, op::CHUNK_INDEX, &|s| {
-            for c in &self.chunk_indexes {
-                record(s, op::CHUNK_INDEX, |b| {
-                    b.u64(c.start_ns);
-                    b.u64(c.end_ns);
-                    b.u64(c.offset);
-                    b.u64(c.length);
-                    b.u32(0); // message index offsets: none written
-                    b.u64(0); // message index length
-                    b.string(if self.compressor.is_some() { "zstd" } else { "" });
-                    b.u64(c.compressed_bytes);
-                    b.u64(c.uncompressed_bytes);
-                });
-            }
-        });
-        group(&mut s, op::ATTACHMENT_INDEX, &|s| {
-            for a in &self.attachment_indexes {
-                record(s, op::ATTACHMENT_INDEX, |b| {
-                    b.u64(a.offset);
-                    b.u64(a.length);
-                    b.u64(0);
-                    b.u64(0);
-                    b.u64(a.data_bytes);
-                    b.string(&a.name);
-                    b.string(&a.media_type);
-                });
-            }
-        });
-        group(&mut s, op::METADATA_INDEX, &|s| {
-            for m in &self.metadata_indexes {
-                record(s, op::METADATA_INDEX, |b| {
-                    b.u64(m.offset);
-                    b.u64(m.length);
-                    b.string(&m.name);
-                });
-            }
-        });
-        let summary_offset_start = summary_start + s.len() as u64;
-        for (opcode, start, length) in offsets {
-            record(&mut s, op::SUMMARY_OFFSET, |b| {
-                b.u8(opcode);
-                b.u64(start);
-                b.u64(length);
-            });
-        }
-        // The footer's CRC covers the summary section and the footer up to the CRC itself.
-        s.u8(op::FOOTER);
-        s.u64(8 + 8 + 4);
-        s.u64(summary_start);
-        s.u64(summary_offset_start);
-        let crc = crc32fast::hash(&s);
-        s.u32(crc);
-        s.extend_from_slice(MAGIC);
-        self.write_raw(&s)?;
-        self.out.flush()
-    }
-
-    fn statistics_record(&self, s: &mut Vec<u8>) {
-        let (start_ns, end_ns) = self.bounds_ns.unwrap_or((0, 0));
-        record(s, op::STATISTICS, |b| {
-            b.u64(self.messages_per_channel.values().sum());
-            b.u16(self.schemas.len() as u16);
-            b.u32(self.channels.len() as u32);
-            b.u32(self.attachment_indexes.len() as u32);
-            b.u32(self.metadata_indexes.len() as u32);
-            b.u32(self.chunk_indexes.len() as u32);
-            b.u64(start_ns);
-            b.u64(end_ns);
-            b.u32(len_u32(self.messages_per_channel.len() * 10));
-            for (&channel, &count) in &self.messages_per_channel {
-                b.u16(channel);
-                b.u64(count);
-            }
-        });
-    }
-
     /// The output, without a summary (the chunk in progress is dropped).
     pub(crate) fn into_inner(self) -> W {
         self.out
@@ -528,110 +384,4 @@ fn channel_record(buf: &mut Vec<u8>, c: &ChannelRecord) {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn options(compress: bool, chunk_size_bytes: u64) -> ChunkOptions {
-        ChunkOptions { chunk_size_bytes, compress, zstd_level: 1 }
-    }
-
-    fn write_file(compress: bool) -> Vec<u8> {
-        let mut f = McapFile::create(Vec::new(), options(compress, 4096), "test").unwrap();
-        let mut meta = BTreeMap::new();
-        meta.insert("k".to_owned(), "v".to_owned());
-        f.write_metadata("run", &meta).unwrap();
-        f.attach("a.toml", "application/toml", b"x = 1\n").unwrap();
-        let s = f.add_schema("S", "jsonschema", b"{}").unwrap();
-        let c0 = f.add_channel(s, "/a", "json").unwrap();
-        let c1 = f.add_channel(s, "/b", "json").unwrap();
-        for i in 0..1000u32 {
-            let body = format!("{{\"i\":{i}}}");
-            f.write_message(
-                if i % 3 == 0 { c1 } else { c0 },
-                i,
-                u64::from(i) * 1000,
-                7,
-                body.as_bytes(),
-            )
-            .unwrap();
-        }
-        let before = f.position();
-        f.finish().unwrap();
-        assert!(f.position() > before);
-        f.into_inner()
-    }
-
-    /// The `mcap` crate's reader reads back every message, in order, with its channel,
-    /// sequence, times and body, and the summary's statistics, chunk indexes and
-    /// attachment/metadata indexes match what was written — compressed and not.
-    #[test]
-    fn mcap_crate_reads_every_record() {
-        for compress in [true, false] {
-            let bytes = write_file(compress);
-            let messages: Vec<_> =
-                mcap::MessageStream::new(&bytes).unwrap().map(|m| m.unwrap()).collect();
-            assert_eq!(messages.len(), 1000);
-            for (i, m) in messages.iter().enumerate() {
-                assert_eq!(m.sequence, i as u32);
-                assert_eq!(m.log_time, i as u64 * 1000);
-                assert_eq!(m.publish_time, 7);
-                assert_eq!(m.channel.topic, if i % 3 == 0 { "/b" } else { "/a" });
-                assert_eq!(m.channel.schema.as_ref().unwrap().name, "S");
-                assert_eq!(&*m.data, format!("{{\"i\":{i}}}").as_bytes());
-            }
-            let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary section");
-            let stats = summary.stats.as_ref().unwrap();
-            assert_eq!(stats.message_count, 1000);
-            assert_eq!(stats.channel_count, 2);
-            assert_eq!(stats.schema_count, 1);
-            assert_eq!(stats.attachment_count, 1);
-            assert_eq!(stats.metadata_count, 1);
-            assert_eq!(stats.message_start_time, 0);
-            assert_eq!(stats.message_end_time, 999_000);
-            assert_eq!(stats.channel_message_counts.values().sum::<u64>(), 1000);
-            assert_eq!(stats.chunk_count as usize, summary.chunk_indexes.len());
-            assert!(summary.chunk_indexes.len() > 1, "4 KiB chunks: several");
-            // Reading through the chunk indexes gives the same messages.
-            let mut n = 0;
-            for index in &summary.chunk_indexes {
-                n += summary.stream_chunk(&bytes, index).unwrap().count();
-            }
-            assert_eq!(n, 1000);
-            let a = mcap::read::attachment(&bytes, &summary.attachment_indexes[0]).unwrap();
-            assert_eq!((a.name.as_str(), &*a.data), ("a.toml", &b"x = 1\n"[..]));
-            let m = mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).unwrap();
-            assert_eq!(m.metadata["k"], "v");
-        }
-    }
-
-    /// Every CRC the format carries checks out: the `mcap` crate verifies chunk and attachment
-    /// CRCs while reading; the data-section and summary CRCs are recomputed here.
-    #[test]
-    fn crcs_match_the_bytes() {
-        let bytes = write_file(true);
-        let footer_at = bytes.len() - 8 - (1 + 8 + 20);
-        let summary_start =
-            u64::from_le_bytes(bytes[footer_at + 9..footer_at + 17].try_into().unwrap()) as usize;
-        let summary_crc =
-            u32::from_le_bytes(bytes[bytes.len() - 12..bytes.len() - 8].try_into().unwrap());
-        assert_eq!(crc32fast::hash(&bytes[summary_start..bytes.len() - 12]), summary_crc);
-        let data_end_at = summary_start - (1 + 8 + 4);
-        assert_eq!(bytes[data_end_at], op::DATA_END);
-        let data_crc =
-            u32::from_le_bytes(bytes[data_end_at + 9..summary_start].try_into().unwrap());
-        assert_eq!(crc32fast::hash(&bytes[..data_end_at]), data_crc);
-    }
-
-    /// Without `finish` the output holds every completed record and no partial one: the
-    /// chunk in progress is dropped, the records before it parse.
-    #[test]
-    fn into_inner_keeps_whole_records_only() {
-        let mut f = McapFile::create(Vec::new(), options(true, 1 << 20), "test").unwrap();
-        let s = f.add_schema("S", "jsonschema", b"{}").unwrap();
-        let c = f.add_channel(s, "/a", "json").unwrap();
-        let before = f.position();
-        f.write_message(c, 0, 0, 0, b"{}").unwrap();
-        let bytes = f.into_inner();
-        assert_eq!(bytes.len() as u64, before, "the unfinished chunk never reached the output");
-    }
-}
+mod tests;
