@@ -120,7 +120,8 @@ pub(crate) struct McapFile<W: Write> {
     chunk_indexes: Vec<ChunkIndex>,
     attachment_indexes: Vec<AttachmentIndex>,
     metadata_indexes: Vec<MetadataIndex>,
-    messages_per_channel: BTreeMap<u16, u64>,
+    /// Messages written per channel, indexed by channel id (ids are dense from 0).
+    messages_per_channel: Vec<u64>,
     bounds_ns: Option<(u64, u64)>,
 }
 
@@ -149,7 +150,7 @@ impl<W: Write> McapFile<W> {
             chunk_indexes: Vec::new(),
             attachment_indexes: Vec::new(),
             metadata_indexes: Vec::new(),
-            messages_per_channel: BTreeMap::new(),
+            messages_per_channel: Vec::new(),
             bounds_ns: None,
         };
         let mut buf = MAGIC.to_vec();
@@ -173,41 +174,31 @@ impl<W: Write> McapFile<W> {
         name: &str,
         metadata: &BTreeMap<String, String>,
     ) -> io::Result<()> {
-        let mut buf = std::mem::take(&mut self.scratch);
-        buf.clear();
-        record(&mut buf, op::METADATA, |b| {
-            b.string(name);
-            b.string_map(metadata);
-        });
-        let offset = self.position;
-        let result = self.write_data(&buf);
-        let length = buf.len() as u64;
-        self.scratch = buf;
-        result?;
+        let (offset, length) = self.write_scratch(|buf| {
+            record(buf, op::METADATA, |b| {
+                b.string(name);
+                b.string_map(metadata);
+            });
+        })?;
         self.metadata_indexes.push(MetadataIndex { offset, length, name: name.to_owned() });
         Ok(())
     }
 
     /// An attachment record with its CRC (indexed in the summary); log and create time 0.
     pub(crate) fn attach(&mut self, name: &str, media_type: &str, data: &[u8]) -> io::Result<()> {
-        let mut buf = std::mem::take(&mut self.scratch);
-        buf.clear();
-        record(&mut buf, op::ATTACHMENT, |b| {
-            let fields_at = b.len();
-            b.u64(0);
-            b.u64(0);
-            b.string(name);
-            b.string(media_type);
-            b.u64(data.len() as u64);
-            b.extend_from_slice(data);
-            let crc = crc32fast::hash(&b[fields_at..]);
-            b.u32(crc);
-        });
-        let offset = self.position;
-        let result = self.write_data(&buf);
-        let length = buf.len() as u64;
-        self.scratch = buf;
-        result?;
+        let (offset, length) = self.write_scratch(|buf| {
+            record(buf, op::ATTACHMENT, |b| {
+                let fields_at = b.len();
+                b.u64(0);
+                b.u64(0);
+                b.string(name);
+                b.string(media_type);
+                b.u64(data.len() as u64);
+                b.extend_from_slice(data);
+                let crc = crc32fast::hash(&b[fields_at..]);
+                b.u32(crc);
+            });
+        })?;
         self.attachment_indexes.push(AttachmentIndex {
             offset,
             length,
@@ -257,6 +248,7 @@ impl<W: Write> McapFile<W> {
         channel_record(&mut buf, &channel);
         self.write_data(&buf)?;
         self.channels.push(channel);
+        self.messages_per_channel.push(0);
         Ok(id)
     }
 
@@ -282,7 +274,9 @@ impl<W: Write> McapFile<W> {
             None => (log_time_ns, log_time_ns),
             Some((a, b)) => (a.min(log_time_ns), b.max(log_time_ns)),
         });
-        *self.messages_per_channel.entry(channel_id).or_insert(0) += 1;
+        if let Some(count) = self.messages_per_channel.get_mut(usize::from(channel_id)) {
+            *count += 1;
+        }
         if self.chunk.len() as u64 >= self.options.chunk_size_bytes {
             self.close_chunk()?;
         }
@@ -303,6 +297,8 @@ impl<W: Write> McapFile<W> {
         let mut buf = std::mem::take(&mut self.scratch);
         buf.clear();
         let compression = if self.compressor.is_some() { "zstd" } else { "" };
+        let (chunk, compressor, compressed) =
+            (&self.chunk, &mut self.compressor, &mut self.compressed);
         // Header fields, then the compressed records straight into the same buffer.
         buf.u8(op::CHUNK);
         buf.u64(0);
@@ -314,26 +310,31 @@ impl<W: Write> McapFile<W> {
         let records_len_at = buf.len();
         buf.u64(0);
         let data_at = buf.len();
-        match &mut self.compressor {
+        let filled = match compressor {
             Some(z) => {
                 // `compress_to_buffer` fills a Vec from its start: compress aside, then append.
-                self.compressed.clear();
-                self.compressed.reserve(zstd::zstd_safe::compress_bound(self.chunk.len()));
-                z.compress_to_buffer(&self.chunk, &mut self.compressed)?;
-                buf.extend_from_slice(&self.compressed);
+                compressed.clear();
+                compressed.reserve(zstd::zstd_safe::compress_bound(chunk.len()));
+                z.compress_to_buffer(chunk, compressed).map(|_| buf.extend_from_slice(compressed))
             }
-            None => buf.extend_from_slice(&self.chunk),
+            None => {
+                buf.extend_from_slice(chunk);
+                Ok(())
+            }
+        };
+        if let Err(e) = filled {
+            buf.clear();
+            self.scratch = buf;
+            return Err(e);
         }
         let compressed_bytes = (buf.len() - data_at) as u64;
         buf[records_len_at..data_at].copy_from_slice(&compressed_bytes.to_le_bytes());
         let record_len = (buf.len() - 9) as u64;
         buf[1..9].copy_from_slice(&record_len.to_le_bytes());
-        let offset = self.position;
-        let result = self.write_data(&buf);
-        let length = buf.len() as u64;
         self.scratch = buf;
+        let result = self.write_scratch(|_| {});
         self.chunk.clear();
-        result?;
+        let (offset, length) = result?;
         self.chunk_indexes.push(ChunkIndex {
             start_ns,
             end_ns,
@@ -343,6 +344,20 @@ impl<W: Write> McapFile<W> {
             uncompressed_bytes,
         });
         Ok(())
+    }
+
+    /// Appends a record to the scratch buffer with `build` (a no-op where the caller filled
+    /// it already), writes it and empties the buffer for the next record; returns the
+    /// record's (offset, length).
+    fn write_scratch(&mut self, build: impl FnOnce(&mut Vec<u8>)) -> io::Result<(u64, u64)> {
+        let mut buf = std::mem::take(&mut self.scratch);
+        build(&mut buf);
+        let offset = self.position;
+        let result = self.write_data(&buf);
+        let length = buf.len() as u64;
+        buf.clear();
+        self.scratch = buf;
+        result.map(|()| (offset, length))
     }
 
     /// The output, without a summary (the chunk in progress is dropped).

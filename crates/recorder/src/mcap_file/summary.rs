@@ -88,7 +88,7 @@ impl<W: Write> McapFile<W> {
     fn statistics_record(&self, s: &mut Vec<u8>) {
         let (start_ns, end_ns) = self.bounds_ns.unwrap_or((0, 0));
         record(s, op::STATISTICS, |b| {
-            b.u64(self.messages_per_channel.values().sum());
+            b.u64(self.messages_per_channel.iter().sum());
             b.u16(self.schemas.len() as u16);
             b.u32(self.channels.len() as u32);
             b.u32(self.attachment_indexes.len() as u32);
@@ -96,8 +96,11 @@ impl<W: Write> McapFile<W> {
             b.u32(self.chunk_indexes.len() as u32);
             b.u64(start_ns);
             b.u64(end_ns);
-            b.u32(len_u32(self.messages_per_channel.len() * 10));
-            for (&channel, &count) in &self.messages_per_channel {
+            // Channels without messages are left out, as the `mcap` crate writes it.
+            let counted =
+                || (0u16..).zip(self.messages_per_channel.iter().copied()).filter(|&(_, n)| n > 0);
+            b.u32(len_u32(counted().count() * 10));
+            for (channel, count) in counted() {
                 b.u16(channel);
                 b.u64(count);
             }
