@@ -57,6 +57,28 @@ const MAX_BEHIND_M: f64 = 0.006;
 pub struct Profile {
     points: [(f64, f64); 4],
     len: usize,
+    /// Per segment, fixed at construction: (start, direction, squared length, unit left
+    /// normal) — what every contact test would otherwise recompute.
+    segments: [Segment; 3],
+}
+
+/// One segment of a [`Profile`], with the quantities its contact test uses.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Segment {
+    a: (f64, f64),
+    d: (f64, f64),
+    l2: f64,
+    /// Unit left normal (towards the body side).
+    n: (f64, f64),
+}
+
+impl Segment {
+    fn new(a: (f64, f64), b: (f64, f64)) -> Self {
+        let (dx, dh) = (b.0 - a.0, b.1 - a.1);
+        let left = (-dh, dx);
+        let ln = (left.0 * left.0 + left.1 * left.1).sqrt();
+        Self { a, d: (dx, dh), l2: dx * dx + dh * dh, n: (left.0 / ln, left.1 / ln) }
+    }
 }
 
 /// Where a sphere touches a profile: penetration and normal in (ρ, h) components.
@@ -78,7 +100,11 @@ impl Profile {
         assert!((2..=4).contains(&points.len()), "a profile has 2 to 4 points");
         let mut p = [(0.0, 0.0); 4];
         p[..points.len()].copy_from_slice(points);
-        Self { points: p, len: points.len() }
+        let mut segments = [Segment::default(); 3];
+        for (seg, w) in segments.iter_mut().zip(points.windows(2)) {
+            *seg = Segment::new(w[0], w[1]);
+        }
+        Self { points: p, len: points.len(), segments }
     }
 
     /// A bowl: flat bottom out to `flat_m`, then a lip sloping up at `slope_rad` to `lip_m`.
@@ -113,25 +139,21 @@ impl Profile {
     /// Contact of a sphere of `radius_m` centred at (ρ, h), if it penetrates from the
     /// body side.
     pub fn contact(&self, rho: f64, h: f64, radius_m: f64) -> Option<ProfileContact> {
-        // (squared distance, closest point, segment's left normal)
+        // (squared distance, closest point, segment's unit left normal)
         type Closest = (f64, (f64, f64), (f64, f64));
         let mut best: Option<Closest> = None;
-        for w in self.points[..self.len].windows(2) {
-            let (a, b) = (w[0], w[1]);
-            let (dx, dh) = (b.0 - a.0, b.1 - a.1);
-            let l2 = dx * dx + dh * dh;
-            let t = (((rho - a.0) * dx + (h - a.1) * dh) / l2).clamp(0.0, 1.0);
+        for seg in &self.segments[..self.len - 1] {
+            let (a, (dx, dh)) = (seg.a, seg.d);
+            let t = (((rho - a.0) * dx + (h - a.1) * dh) / seg.l2).clamp(0.0, 1.0);
             let q = (a.0 + t * dx, a.1 + t * dh);
             let d2 = (rho - q.0).powi(2) + (h - q.1).powi(2);
             if best.is_none_or(|(bd, _, _)| d2 < bd) {
-                best = Some((d2, q, (-dh, dx)));
+                best = Some((d2, q, seg.n));
             }
         }
-        let (d2, q, left) = best?;
+        let (d2, q, (lx, lh)) = best?;
         let (vx, vh) = (rho - q.0, h - q.1);
         let d = d2.sqrt();
-        let ln = (left.0 * left.0 + left.1 * left.1).sqrt();
-        let (lx, lh) = (left.0 / ln, left.1 / ln);
         if vx * lx + vh * lh < 0.0 {
             // Behind the surface: a shallow penetration (a point body, or a fast one that got
             // through within a sub-step) is pushed back out along the surface normal; deeper

@@ -72,6 +72,9 @@ pub struct Judge {
     still_since_s: Option<f64>,
     lifted: bool,
     hard: HardContact,
+    /// Arc angles of the plates' centres [rad] (fixed; computed once).
+    plate_a_rad: f64,
+    plate_b_rad: f64,
 }
 
 /// The collision rule on one contact's force history: an episode of force above
@@ -120,7 +123,15 @@ pub struct JudgeInput<'a> {
 impl Judge {
     /// A judge for the world `geo`.
     pub fn new(geo: WorldGeometry) -> Self {
-        Self { geo, first: None, still_since_s: None, lifted: false, hard: HardContact::default() }
+        Self {
+            plate_a_rad: geo.arc_angle(&geo.plate_a.center),
+            plate_b_rad: geo.arc_angle(&geo.plate_b.center),
+            geo,
+            first: None,
+            still_since_s: None,
+            lifted: false,
+            hard: HardContact::default(),
+        }
     }
 
     /// The first failure so far, if any.
@@ -146,8 +157,7 @@ impl Judge {
             self.lifted = true;
         }
         let angle = self.geo.arc_angle(&x.spoon);
-        let a = self.geo.arc_angle(&self.geo.plate_a.center);
-        let b = self.geo.arc_angle(&self.geo.plate_b.center);
+        let (a, b) = (self.plate_a_rad, self.plate_b_rad);
         let away = (angle - a) * (a - b).signum();
         if away > WRONG_WAY_RAD {
             found = found.or(Some((Failure::WrongDirection, x.t_s)));
@@ -175,8 +185,7 @@ impl Judge {
         if delivered {
             return Verdict { success: true, reason: None, time_s: x.t_s };
         }
-        let b = self.geo.arc_angle(&self.geo.plate_b.center);
-        let short_of_b = (self.geo.arc_angle(&x.spoon) - b).abs() > 0.1;
+        let short_of_b = (self.geo.arc_angle(&x.spoon) - self.plate_b_rad).abs() > 0.1;
         if c.food_spoon_n > 0.0 && short_of_b {
             if let Some(since) = self.still_since_s {
                 if x.t_s - since > 1.0 {

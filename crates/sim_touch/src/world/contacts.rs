@@ -91,7 +91,7 @@ impl World {
             load.add(&(q - c), -force);
             contacts.fork_spoon_n = contacts.fork_spoon_n.max(fnorm);
         }
-        let fork_fixed = self.fixed_contacts(&self.fork.p, &self.fork.v, FORK_RADIUS_M, fm, h);
+        let fork_fixed = self.fixed_contacts(&self.fork.p, || self.fork.v, FORK_RADIUS_M, fm, h);
         on_fork += fork_fixed.0;
         contacts.fork_plate_n = contacts.fork_plate_n.max(fork_fixed.1);
 
@@ -110,7 +110,7 @@ impl World {
         let near_plates = c.y - self.geo.highest_surface_y() < 0.03;
         for rel in points.into_iter().filter(|_| near_plates) {
             let q = c + rel;
-            let (force, fnorm) = self.fixed_contacts(&q, &spoon_v(&q), 0.0, spoon_mass, h);
+            let (force, fnorm) = self.fixed_contacts(&q, || spoon_v(&q), 0.0, spoon_mass, h);
             if fnorm > 0.0 {
                 load.add(&rel, force);
                 contacts.spoon_plate_n = contacts.spoon_plate_n.max(fnorm);
@@ -124,10 +124,11 @@ impl World {
     }
 
     /// A rigid point/sphere against the plates and table: (force, largest normal force).
+    /// `velocity` is asked for only when something touches.
     pub(super) fn fixed_contacts(
         &self,
         p: &Vector3<f64>,
-        v: &Vector3<f64>,
+        velocity: impl Fn() -> Vector3<f64>,
         radius_m: f64,
         mass_kg: f64,
         h: f64,
@@ -136,6 +137,7 @@ impl World {
         let mut total = Vector3::zeros();
         let mut largest: f64 = 0.0;
         let mut add = |n: Vector3<f64>, depth: f64| {
+            let v = &velocity();
             let fnorm = hard.force(depth, -v.dot(&n));
             let vt = v - v.dot(&n) * n;
             total += fnorm * n + friction(HARD_MU, fnorm, &vt, mass_kg * vt.norm() / h);
