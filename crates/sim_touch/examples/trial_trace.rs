@@ -39,6 +39,15 @@ impl TrialSink for Trace {
                 up.y,
                 up.z
             );
+            if std::env::var("TRACE_THETA").is_ok() {
+                let h = s.world.master_hand.map(|h| h.target).unwrap_or_default();
+                println!(
+                    "    th_m={:+.3?} th_s={:+.3?} target={:+.3?}",
+                    s.world.master.theta.as_slice(),
+                    s.world.slave.theta.as_slice(),
+                    h.as_slice()
+                );
+            }
         }
     }
     fn event(&mut self, t_s: f64, kind: &str, detail: &str) {

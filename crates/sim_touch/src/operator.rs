@@ -13,6 +13,8 @@
 
 use dynamics::{Geometry, Matrix3, Vector3, math};
 
+mod by_sight;
+
 use crate::{
     geometry::{SPOON_THICKNESS_M, WorldGeometry},
     observe::{SightBuffer, min_jerk},
@@ -98,6 +100,8 @@ pub struct Operator {
     plan: Vector3<f64>,
     /// Visual height correction (posture control) [m].
     height_fix_m: f64,
+    /// Visual position correction without force feedback (`by_sight`) [m].
+    sight_fix_m: Vector3<f64>,
     /// Recent plans, to compare with what is seen (which is as old as the visual delay).
     plan_history: Vec<Vector3<f64>>,
     /// Felt-force yield along the arc [rad].
@@ -142,6 +146,7 @@ impl Operator {
             phase_p0: p0,
             plan: p0,
             height_fix_m: 0.0,
+            sight_fix_m: Vector3::zeros(),
             plan_history: vec![p0; (spec.visual_delay_s / 1e-3).round() as usize + 1],
             yield_rad: 0.0,
             felt_lateral: vec![0.0; n],
@@ -213,6 +218,12 @@ impl Operator {
         let lip = self.geo.bowl_lip_m;
         let mut correct_height = true;
         match self.phase {
+            OperatorPhase::Descend if !self.feels_force => {
+                self.settle_by_sight(t_s, period_s, sight, &seen, rest_a);
+            }
+            OperatorPhase::Lower if !self.feels_force => {
+                self.settle_by_sight(t_s, period_s, sight, &seen, rest_b);
+            }
             OperatorPhase::ToScoop => {
                 // Beside the food, on the robot's side, so the partner can push it on.
                 let a = self.geo.arc_angle(&seen.food);
@@ -288,9 +299,11 @@ impl Operator {
                 let d = self.phase_p0 - Vector3::new(0.0, 0.0, -self.model.l1_m);
                 let radius = (d.x * d.x + d.z * d.z).sqrt();
                 let angle0 = self.geo.arc_angle(&self.phase_p0);
-                let y = self.phase_p0.y + (rest_a + LIFT_M - self.phase_p0.y) * min_jerk(dt / 0.45);
+                let lift_s = if self.feels_force { 0.45 } else { by_sight::LIFT_S };
+                let y =
+                    self.phase_p0.y + (rest_a + LIFT_M - self.phase_p0.y) * min_jerk(dt / lift_s);
                 self.plan = self.arc_point(angle0 + self.yield_rad, radius, y);
-                if dt > 0.45 {
+                if dt > lift_s {
                     self.yield_rad = 0.0;
                     self.enter(OperatorPhase::Transport, t_s);
                 }
@@ -340,11 +353,17 @@ impl Operator {
         self.plan_history[0] = self.plan;
         let planned_then = *self.plan_history.last().unwrap_or(&self.plan);
         let steady = (planned_then.y - self.plan.y).abs() < 0.002;
-        if correct_height && steady {
+        if !self.feels_force {
+            self.correct_by_sight(&planned_then, &seen, period_s);
+        } else if correct_height && steady {
             self.height_fix_m += VISUAL_GAIN_1_S * (planned_then.y - seen.spoon.y) * period_s;
             self.height_fix_m = self.height_fix_m.clamp(-0.03, 0.06);
         }
-        let aim = self.plan + Vector3::new(0.0, self.height_fix_m, 0.0);
+        let aim = if self.feels_force {
+            self.plan + Vector3::new(0.0, self.height_fix_m, 0.0)
+        } else {
+            self.plan + self.sight_fix_m
+        };
         let target = self.model.inverse(&aim).unwrap_or(self.last_target);
         let target = self.geo.limits.clamp(&target);
         let target_v = (target - self.last_target) / period_s;

@@ -87,3 +87,15 @@ fn a_longer_spoon_shifts_the_tip_path_of_the_same_joint_path_by_millimetres() {
     // It varies along the path (θ1 and θ3 change the lower arm's direction).
     assert!(max - min > 1e-3, "the shift varies along the path ({min}..{max} m)");
 }
+
+#[test]
+fn a_position_symmetric_operator_serves_pasta_by_sight() {
+    // Without force feedback the operator stops by sight just above the plate and leans
+    // the handle until it sees the spoon where it meant it (operator/by_sight.rs); this
+    // seeded pasta trial then succeeds: served, not crushed, not dropped (before that
+    // change it timed out).
+    let s = scenario("pasta", "");
+    let r = run_trial(&s, Drive::Teleop(Mode::TeleopPossym), 5, &ControllerConfig::default(), None)
+        .unwrap();
+    assert!(r.verdict.success, "pasta, position-symmetric, seed 5: {:?}", r.verdict);
+}
