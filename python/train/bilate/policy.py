@@ -28,7 +28,9 @@ Two backends compute this (`BACKENDS`, `make_policy`):
     torch   `Policy` / `BatchPolicy` below: torch's CPU kernels (oneDNN/MKL) choose their
             summation order by CPU, batch size and row, so the last bits differ between
             machines and between a row alone and in a batch. Agrees with native to < 1e-5
-            (tested), never bit for bit.
+            (tested), never bit for bit. `Policy` on the CPU steps the LSTM cell written out
+            (`bilate.lstm_step.LstmStepper`: the same parameters, to float32 rounding of
+            `nn.LSTM`); `BatchPolicy` and other devices call `nn.LSTM`.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ import torch
 
 from bilate.export import LoadedModel, ModelError, ModelHeader, load_model
 from bilate.frames import FULL_DIMS
+from bilate.lstm_step import LstmStepper
 from bilate.methods import input_from_state, residual_base
 from bilate.models import State
 
@@ -64,13 +67,27 @@ class PolicyError(ValueError):
 
 
 class Policy:
-    """A loaded model run step by step with carried state (see the module docstring)."""
+    """A loaded model run step by step with carried state (see the module docstring).
+
+    The parameters are read once, here: changing `model`'s weights afterwards does not change
+    what `act` computes (make a new `Policy`).
+    """
 
     def __init__(self, loaded: LoadedModel, device: str | torch.device = "cpu") -> None:
         self.header: ModelHeader = loaded.header
         self.model = loaded.model.to(device).eval()
         self.device = torch.device(device)
         self._state: State | None = None
+        self._stepper = LstmStepper(self.model) if self.device.type == "cpu" else None
+        header = self.header
+        self._dims = header.config.input_dim
+        self._in_offset = np.asarray(header.input_norm.offset, dtype=np.float64)
+        self._in_scale = np.asarray(header.input_norm.scale, dtype=np.float64)
+        self._out_offset = np.asarray(header.target_norm.offset, dtype=np.float64)
+        self._out_scale = np.asarray(header.target_norm.scale, dtype=np.float64)
+        residual = header.target == "residual"
+        ones = np.ones(self._dims)
+        self._residual_sign = residual_base(header.method, ones) if residual else None
 
     @classmethod
     def load(cls, folder: str | os.PathLike[str], device: str | torch.device = "cpu") -> Policy:
@@ -95,6 +112,8 @@ class Policy:
     def reset(self) -> None:
         """Forget the recurrent state (start of a trial)."""
         self._state = None
+        if self._stepper is not None:
+            self._stepper.reset()
 
     def act(self, slave9: np.ndarray) -> np.ndarray:
         """Slave (θ, θ̇, τ) 9-vector → command 9-vector (float64); advances the state.
@@ -106,12 +125,18 @@ class Policy:
             raise PolicyError(f"slave state must have shape ({FULL_DIMS},), got {s.shape}")
         if not np.isfinite(s).all():
             raise PolicyError(f"slave state holds NaN or Inf: {s.tolist()}")
-        x = input_from_state(self.method, s)
-        z = self.header.input_norm.normalize(x)
-        y_norm, self._state = step_rows(self.model, z[None, :], self._state, self.device)
-        y = self.header.target_norm.denormalize(y_norm[0])
-        if self.header.target == "residual":
-            y = y + residual_base(self.method, x)
+        # The arithmetic of `Normalizer.normalize` / `.denormalize` and `residual_base`, on
+        # arrays made once (float64; the LSTM in float32).
+        x = s[: self._dims]
+        z = (x - self._in_offset) / self._in_scale
+        if self._stepper is not None:
+            y_norm = self._stepper.step(z)[0]
+        else:
+            rows, self._state = step_rows(self.model, z[None, :], self._state, self.device)
+            y_norm = rows[0]
+        y = y_norm * self._out_scale + self._out_offset
+        if self._residual_sign is not None:
+            y += x * self._residual_sign
         command = np.zeros(FULL_DIMS, dtype=np.float64)
         command[: y.shape[0]] = y
         return command

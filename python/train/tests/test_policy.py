@@ -63,10 +63,11 @@ def test_residual_base_signs(tmp_path: Path) -> None:
     slave = np.array([0.1, 0.2, 0.3, 1.0, 2.0, 3.0, 0.01, 0.02, 0.03])
     for method, tau_sign in (("sm-4ch", -1.0), ("ss-4ch", 1.0)):
         make_model(tmp_path / method, method, "residual")
-        policy = Policy.load(tmp_path / method)
-        with torch.no_grad():
-            policy.model.head.weight.zero_()
-            policy.model.head.bias.zero_()
+        loaded = load_model(tmp_path / method)
+        with torch.no_grad():  # before the Policy: it reads the parameters once
+            loaded.model.head.weight.zero_()
+            loaded.model.head.bias.zero_()
+        policy = Policy(loaded)
         offset = np.asarray(policy.header.target_norm.offset)
         expected = offset + slave * np.array([1.0] * 6 + [tau_sign] * 3)
         np.testing.assert_allclose(policy.act(slave), expected, rtol=0, atol=1e-12)
