@@ -1,5 +1,6 @@
 """One policy step, torch (in Python) vs the native Rust LSTM (through bilate_sim), side by
-side in one run on the same model folder.
+side in one run on the same model folder: `Policy.act` on the written-out LSTM step (the
+default, `bilate.lstm_step`), on `nn.LSTM` (`written_out=False`), and native.
     .venv/bin/python bench/policy_step.py MODEL_DIR [STEPS]
 """
 
@@ -27,11 +28,13 @@ def main() -> None:
     model, steps = sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 5000
     torch.set_num_threads(1)
     torch_policy = Policy.load(model)
+    nn_lstm = Policy.load(model, written_out=False)
     native = bilate_sim.NativePolicy(model)
     x = [0.1, 0.6, 0.3, 0.0, 0.0, 0.0, 0.01, 0.02, 0.0]
     arr = np.asarray(x)
     for name, act in (
         ("torch", lambda _: torch_policy.act(arr)),
+        ("nn.LSTM", lambda _: nn_lstm.act(arr)),
         ("native", native.act),
     ):
         t = timed(act, x, steps)

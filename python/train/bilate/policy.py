@@ -69,16 +69,20 @@ class PolicyError(ValueError):
 class Policy:
     """A loaded model run step by step with carried state (see the module docstring).
 
-    The parameters are read once, here: changing `model`'s weights afterwards does not change
-    what `act` computes (make a new `Policy`).
+    On the CPU `act` steps `LstmStepper` (`written_out=True`, the default), which reads the
+    parameters once, here: changing `model`'s weights afterwards does not change what `act`
+    computes (make a new `Policy`). `written_out=False`, or another device, steps `nn.LSTM`.
     """
 
-    def __init__(self, loaded: LoadedModel, device: str | torch.device = "cpu") -> None:
+    def __init__(
+        self, loaded: LoadedModel, device: str | torch.device = "cpu", written_out: bool = True
+    ) -> None:
         self.header: ModelHeader = loaded.header
         self.model = loaded.model.to(device).eval()
         self.device = torch.device(device)
         self._state: State | None = None
-        self._stepper = LstmStepper(self.model) if self.device.type == "cpu" else None
+        fast = written_out and self.device.type == "cpu"
+        self._stepper = LstmStepper(self.model) if fast else None
         header = self.header
         self._dims = header.config.input_dim
         self._in_offset = np.asarray(header.input_norm.offset, dtype=np.float64)
@@ -90,9 +94,14 @@ class Policy:
         self._residual_sign = residual_base(header.method, ones) if residual else None
 
     @classmethod
-    def load(cls, folder: str | os.PathLike[str], device: str | torch.device = "cpu") -> Policy:
+    def load(
+        cls,
+        folder: str | os.PathLike[str],
+        device: str | torch.device = "cpu",
+        written_out: bool = True,
+    ) -> Policy:
         """Load a model folder (`bilate.export.load_model`) as a policy."""
-        return cls(load_model(folder), device)
+        return cls(load_model(folder), device, written_out)
 
     @property
     def method(self) -> str:

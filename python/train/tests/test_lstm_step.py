@@ -88,11 +88,10 @@ def test_the_stepper_reads_the_parameters_once() -> None:
 @pytest.mark.parametrize("method", ["sm-4ch", "sm-wo-force"])
 def test_policy_act_on_the_stepper_equals_policy_act_on_nn_lstm(tmp_path, method: str) -> None:
     """The whole command (normalisation, residual, padding) on the CPU stepper and on the
-    `nn.LSTM` path (`Policy` without a stepper), with a reset half-way."""
+    `nn.LSTM` path (`written_out=False`), with a reset half-way."""
     make_model(tmp_path / "m", method, "residual", seed=15, hidden_size=50)
     fast = Policy(load_model(tmp_path / "m"))
-    slow = Policy(load_model(tmp_path / "m"))
-    slow._stepper = None  # the nn.LSTM path that other devices take
+    slow = Policy(load_model(tmp_path / "m"), written_out=False)  # nn.LSTM
     slave = np.random.default_rng(16).normal(scale=0.5, size=(200, 9))
     worst = 0.0
     for k, s in enumerate(slave):
