@@ -213,7 +213,14 @@ def run_eval(args: argparse.Namespace) -> int:
 
 # policy serve ------------------------------------------------------------------------------
 
-SERVE_FIELDS = ("model", "backend", "prefix", "max_frames", "connect_timeout_s")
+SERVE_FIELDS = (
+    "model",
+    "backend",
+    "prefix",
+    "max_frames",
+    "connect_timeout_s",
+    "sched_fifo_priority",
+)
 
 
 def serve_options(parser: argparse.ArgumentParser) -> None:

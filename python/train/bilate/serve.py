@@ -11,6 +11,11 @@ python`): the same protocol with the `iceoryx2` Python package.
 
 Backends: `torch` runs the exported model in torch (one thread); `native` runs the same files
 in the Rust LSTM of `crates/policy` (the Python host reaches it through `bilate_sim`).
+
+Either host first asks for SCHED_FIFO (`ServeConfig.sched_fifo_priority`, below the daemon's
+loop and I/O thread): a client at normal priority was starved for 2.7 s on a loaded machine
+and lost 568 frames. Where that is not permitted it prints one line and runs at normal
+priority. The Rust host inherits the policy across `exec` (and its threads from it).
 """
 
 from __future__ import annotations
@@ -52,10 +57,18 @@ class ServeConfig:
     """How long to wait for the daemon's services to appear [s]."""
     max_frames: int = 0
     """Stop after answering this many frames (0: until SIGTERM/SIGINT)."""
+    sched_fifo_priority: int = 70
+    """SCHED_FIFO priority (1-99) the host asks for, below the daemon's loop (`rt.priority`,
+    80) and its I/O thread (79); 0: stay at normal priority. Not permitted (no CAP_SYS_NICE,
+    no RLIMIT_RTPRIO): one line on stderr, and the host runs at normal priority."""
 
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:
             raise ServeError(f"backend must be torch or native, got '{self.backend}'")
+        if not 0 <= self.sched_fifo_priority <= 99:
+            raise ServeError(
+                f"sched_fifo_priority must be 0 (off) or 1-99, got {self.sched_fifo_priority}"
+            )
         if not self.prefix or any(c.isspace() for c in self.prefix):
             raise ServeError(f"prefix must be non-empty without spaces, got '{self.prefix}'")
 
@@ -90,11 +103,33 @@ def find_rust_host() -> Path:
     )
 
 
+def request_realtime(priority: int) -> str | None:
+    """Puts this process's calling thread (and the threads and programs it starts later)
+    under SCHED_FIFO at `priority`; 0 does nothing. Returns None when done (or not asked),
+    else the one line it printed on stderr saying why not (no traceback)."""
+    if priority == 0:
+        return None
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, AttributeError) as exc:  # AttributeError: no SCHED_FIFO on this OS
+        why = "not permitted" if isinstance(exc, PermissionError) else str(exc)
+        line = (
+            f"bilate policy serve: SCHED_FIFO priority {priority} {why}"
+            f" ({type(exc).__name__}); the host runs at normal priority"
+            " (grant CAP_SYS_NICE or raise RLIMIT_RTPRIO, or pass --sched-fifo-priority 0)"
+        )
+        print(line, file=sys.stderr, flush=True)
+        return line
+    return None
+
+
 def exec_rust_host(config: ServeConfig) -> None:
     """Replaces this process with the Rust host serving `config` (never returns; same pid,
     so signals sent to this process reach the host). The host imports torch and `bilate`
-    from this interpreter's venv (`--venv sys.prefix`)."""
+    from this interpreter's venv (`--venv sys.prefix`). SCHED_FIFO is requested first
+    (`request_realtime`): the policy survives `exec`."""
     host = find_rust_host()
+    request_realtime(config.sched_fifo_priority)
     argv = [
         str(host),
         "serve",
@@ -128,6 +163,17 @@ def _open(iox2, node, name: str, payload: type, timeout_s: float):
             time.sleep(0.02)
 
 
+def _open_event(iox2, node, name: str, timeout_s: float):
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            return node.service_builder(iox2.ServiceName.new(name)).event().open()
+        except iox2.EventOpenError as exc:
+            if time.monotonic() > deadline:
+                raise ServeError(f"event service {name} not found: is bilated running?") from exc
+            time.sleep(0.02)
+
+
 def serve(config: ServeConfig) -> dict:
     """The Python host (`--host python`): answers state frames until stopped; returns
     counters."""
@@ -147,6 +193,7 @@ def serve(config: ServeConfig) -> dict:
             raise ServeError(str(exc)) from exc
     else:
         policy = Policy.load(config.model)
+    request_realtime(config.sched_fifo_priority)
     iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
     node = iox2.NodeBuilder.new().signal_handling_mode(iox2.SignalHandlingMode.Disabled)
     node = node.create(iox2.ServiceType.Ipc)
@@ -156,6 +203,9 @@ def serve(config: ServeConfig) -> dict:
         iox2, node, config.prefix + "command", CommandFrame, config.connect_timeout_s
     )
     publisher = command_service.publisher_builder().create()
+    # The `command` event: a notification after each command wakes the daemon's I/O thread.
+    event = _open_event(iox2, node, config.prefix + "command", config.connect_timeout_s)
+    notifier = event.notifier_builder().create()
     stop = {"now": False}
 
     def _stop(_signum, _frame) -> None:
@@ -185,6 +235,7 @@ def serve(config: ServeConfig) -> dict:
             [float(x) for x in cmd], seq=state.seq, time_ns=state.time_ns, episode=state.episode
         )
         publisher.send_copy(frame)
+        notifier.notify()
         answered += 1
     return {
         "answered": answered,
