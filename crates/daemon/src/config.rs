@@ -136,9 +136,12 @@ pub struct IpcConfig {
     /// included until swept.
     pub max_clients: usize,
     /// Run the iceoryx2 ports on an I/O thread (the loop meets it through wait-free rings)
-    /// instead of the loop thread: iceoryx2 0.10 allocates on every publish.
+    /// instead of the loop thread: iceoryx2 0.10 allocates on every publish. The thread is
+    /// woken at once by each state the loop queues and by each command a client notifies
+    /// (the `command` event); under a SCHED_FIFO loop it runs one priority below it.
     pub io_thread: bool,
-    /// How often the I/O thread moves frames [µs].
+    /// Longest the I/O thread sleeps without being woken [µs]: how late a command from a
+    /// client that does not notify the `command` event reaches the loop.
     pub io_poll_us: u64,
 }
 

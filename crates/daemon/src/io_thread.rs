@@ -1,7 +1,11 @@
 //! The policy services on an I/O thread of their own (`bilated-ipc`): the loop thread meets
 //! it through wait-free SPSC rings and makes no iceoryx2 call (`ipc.io_thread`). The services
-//! and ports themselves are the `ipc` crate's.
+//! and ports themselves are the `ipc` crate's; how the thread sleeps and at which priority is
+//! [`wake`]'s.
 
+mod wake;
+
+use std::os::fd::{AsRawFd, OwnedFd};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
@@ -16,6 +20,9 @@ pub enum IoThreadError {
     /// The services or ports could not be opened (on the I/O thread).
     #[error(transparent)]
     Open(#[from] PolicyIoOpenError),
+    /// The loop's wake-up descriptor (an eventfd) could not be created.
+    #[error("cannot create the I/O thread's eventfd: {0}")]
+    Wake(#[source] std::io::Error),
     /// The thread could not be spawned.
     #[error("cannot spawn the I/O thread: {0}")]
     Spawn(#[source] std::io::Error),
@@ -24,17 +31,31 @@ pub enum IoThreadError {
     Ended,
 }
 
+/// How the I/O thread waits and at which priority.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct IoThreadConfig {
+    /// Longest sleep without a wake-up: how late a command from a client that does not
+    /// notify the `command` event service reaches the loop (`ipc.io_poll_us`).
+    pub poll: Duration,
+    /// SCHED_FIFO priority of the thread (1..=99); `None`: normal scheduling (SCHED_OTHER),
+    /// whatever the spawning thread had. The daemon gives it one below a real-time loop's.
+    pub fifo_priority: Option<i32>,
+}
+
 /// The policy services on a thread of their own, met through wait-free SPSC rings, so the
 /// loop thread makes no iceoryx2 call at all: iceoryx2 0.10 allocates a small shared-state
 /// block on the heap for every loaned sample (`ChunkMutSharedState::new`), i.e. on every
-/// publish. The loop wakes the I/O thread (unpark) when it queues a state; the thread also
-/// forwards received commands every `poll` interval (the loop reads commands once per
-/// period either way).
+/// publish. The thread sleeps in `ppoll(2)` on an eventfd that [`PolicyIo::publish_state`]
+/// writes and on the `command` event listener that clients notify after each command, so it
+/// moves every frame as soon as it is there; it also wakes every `poll` (clients that send
+/// without notifying).
 pub struct ThreadedPolicyIo {
     states: rtrb::Producer<StateFrame>,
     commands: rtrb::Consumer<CommandFrame>,
+    wake: Arc<OwnedFd>,
     stop: Arc<AtomicBool>,
     overflowed: Arc<AtomicU64>,
+    warning: Option<String>,
     handle: Option<std::thread::JoinHandle<()>>,
 }
 
@@ -43,21 +64,24 @@ impl ThreadedPolicyIo {
     pub fn spawn(
         services: &PolicyServices,
         node_name: &str,
-        poll: Duration,
+        config: IoThreadConfig,
     ) -> Result<Self, IoThreadError> {
         let (states, mut state_rx) = rtrb::RingBuffer::<StateFrame>::new(16);
         let (mut command_tx, commands) = rtrb::RingBuffer::<CommandFrame>::new(64);
+        let wake = Arc::new(wake::eventfd().map_err(IoThreadError::Wake)?);
         let stop = Arc::new(AtomicBool::new(false));
         let overflowed = Arc::new(AtomicU64::new(0));
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-        let (services, node_name, thread_stop, thread_overflowed) =
-            (services.clone(), node_name.to_string(), Arc::clone(&stop), Arc::clone(&overflowed));
+        let (services, node_name) = (services.clone(), node_name.to_string());
+        let (thread_wake, thread_stop, thread_overflowed) =
+            (Arc::clone(&wake), Arc::clone(&stop), Arc::clone(&overflowed));
         let handle = std::thread::Builder::new()
             .name("bilated-ipc".into())
             .spawn(move || {
+                let warning = wake::set_scheduling(config.fifo_priority);
                 let mut io = match IceoryxPolicyIo::open(&services, &node_name) {
                     Ok(io) => {
-                        let _ = ready_tx.send(Ok(()));
+                        let _ = ready_tx.send(Ok(warning));
                         io
                     }
                     Err(e) => {
@@ -65,6 +89,7 @@ impl ThreadedPolicyIo {
                         return;
                     }
                 };
+                let fds = [thread_wake.as_raw_fd(), io.command_event_fd()];
                 while !thread_stop.load(Ordering::Relaxed) {
                     while let Ok(frame) = state_rx.pop() {
                         io.publish_state(&frame);
@@ -76,26 +101,35 @@ impl ThreadedPolicyIo {
                             thread_overflowed.fetch_add(1, Ordering::Relaxed);
                         }
                     }
-                    // Woken at once by `publish_state` (unpark), else every `poll`.
-                    std::thread::park_timeout(poll);
+                    // A state queued or a command notified since the passes above makes a
+                    // descriptor readable, so ppoll returns at once: no wake-up is lost.
+                    wake::wait_readable(&fds, config.poll);
+                    wake::drain_eventfd(&thread_wake);
+                    io.take_command_events();
                 }
             })
             .map_err(IoThreadError::Spawn)?;
         match ready_rx.recv() {
-            Ok(Ok(())) => Ok(Self { states, commands, stop, overflowed, handle: Some(handle) }),
+            Ok(Ok(warning)) => {
+                Ok(Self { states, commands, wake, stop, overflowed, warning, handle: Some(handle) })
+            }
             Ok(Err(e)) => Err(e.into()),
             Err(_) => Err(IoThreadError::Ended),
         }
+    }
+
+    /// One line when the requested SCHED_FIFO priority was not permitted (the thread then
+    /// runs at normal priority); `None` when it was, or none was requested.
+    pub fn warning(&self) -> Option<&str> {
+        self.warning.as_deref()
     }
 }
 
 impl PolicyIo for ThreadedPolicyIo {
     fn publish_state(&mut self, frame: &StateFrame) -> bool {
         let ok = self.states.push(*frame).is_ok();
-        // A futex wake when the I/O thread sleeps; never blocks, never allocates.
-        if let Some(h) = &self.handle {
-            h.thread().unpark();
-        }
+        // One eventfd write: never blocks, never allocates.
+        wake::signal_eventfd(&self.wake);
         ok
     }
 
@@ -112,7 +146,7 @@ impl Drop for ThreadedPolicyIo {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
         if let Some(h) = self.handle.take() {
-            h.thread().unpark();
+            wake::signal_eventfd(&self.wake);
             let _ = h.join();
         }
     }

@@ -30,7 +30,7 @@ use crate::backend;
 use crate::clock::MonotonicClock;
 use crate::config::{DaemonConfig, ModeName};
 use crate::events::{self, EventPoolFiller};
-use crate::io_thread::{IoThreadError, ThreadedPolicyIo};
+use crate::io_thread::{IoThreadConfig, IoThreadError, ThreadedPolicyIo};
 use crate::notify::{self, Notifier};
 use crate::rt::{self, RtReport};
 use crate::rt_loop::{
@@ -181,8 +181,9 @@ pub fn run(
         .name("bilated-rt".into())
         .stack_size(4 << 20)
         .spawn(move || -> Option<(LoopOutcome, Option<RecordSink>)> {
-            let rt_report = rt::apply(&loop_config.rt);
-            let built = build_loop(&loop_config, mailbox, pool, first_sink, loop_shared);
+            let mut rt_report = rt::apply(&loop_config.rt);
+            let built =
+                build_loop(&loop_config, &mut rt_report, mailbox, pool, first_sink, loop_shared);
             let mut rt_loop = match built {
                 Ok(l) => l,
                 Err(e) => {
@@ -219,8 +220,11 @@ pub fn run(
     Ok(RunReport { outcome, recordings: control.closed, sweep, rt: rt_report })
 }
 
+/// Builds the loop on the loop thread, after [`rt::apply`] (`rt`: what it achieved; the I/O
+/// thread's warning, if any, is added to it).
 fn build_loop(
     config: &DaemonConfig,
+    rt: &mut RtReport,
     mailbox: rt_loop::Mailbox,
     pool: events::EventPool,
     sink: Option<RecordSink>,
@@ -228,8 +232,15 @@ fn build_loop(
 ) -> Result<RtLoop, RunError> {
     let node_name = format!("bilated-rt-{}", std::process::id());
     let io: Box<dyn PolicyIo> = if config.ipc.io_thread {
-        let poll = Duration::from_micros(config.ipc.io_poll_us);
-        Box::new(ThreadedPolicyIo::spawn(&config.ipc.policy_services(), &node_name, poll)?)
+        // Spawned by the loop thread, it would inherit the loop's SCHED_FIFO priority and
+        // could delay the loop on a shared CPU: one below it, or normal with a normal loop.
+        let io_config = IoThreadConfig {
+            poll: Duration::from_micros(config.ipc.io_poll_us),
+            fifo_priority: rt.fifo.then(|| (config.rt.priority - 1).max(1)),
+        };
+        let io = ThreadedPolicyIo::spawn(&config.ipc.policy_services(), &node_name, io_config)?;
+        rt.warnings.extend(io.warning().map(str::to_owned));
+        Box::new(io)
     } else {
         Box::new(IceoryxPolicyIo::open(&config.ipc.policy_services(), &node_name)?)
     };

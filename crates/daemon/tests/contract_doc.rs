@@ -93,6 +93,10 @@ fn the_services_have_the_documented_names_type_names_and_sizes() {
         ]
     };
     let rows = section("Services").rows;
+    // The `command` event service: no payload, the command service's name.
+    let (events, rows): (Vec<_>, Vec<_>) = rows.into_iter().partition(|r| name(&r[1]) == "event");
+    assert_eq!(events.len(), 1, "one event service");
+    assert_eq!((name(&events[0][0]), int(&events[0][3])), (names.command.as_str(), 0));
     assert_eq!(rows.len(), types.len());
     for (row, (type_name, size)) in rows.iter().zip(types) {
         assert_eq!(name(&row[2]), type_name);

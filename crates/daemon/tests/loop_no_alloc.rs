@@ -16,7 +16,7 @@ use std::time::Duration;
 use bilateral::CommandFrame;
 use daemon::clock::MonotonicClock;
 use daemon::config::{IpcConfig, ModeName};
-use daemon::io_thread::ThreadedPolicyIo;
+use daemon::io_thread::{IoThreadConfig, ThreadedPolicyIo};
 use ipc::PolicyClient;
 use recorder::{Recorder, RecorderConfig, RunMetadata};
 
@@ -84,8 +84,8 @@ fn steady_state_iterations_allocate_nothing_over_iceoryx2() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let prefix = format!("bt-noalloc-{}/", std::process::id());
     let services = IpcConfig { prefix: prefix.clone(), ..IpcConfig::default() }.policy_services();
-    let io =
-        ThreadedPolicyIo::spawn(&services, "noalloc-loop", Duration::from_micros(100)).unwrap();
+    let io_config = IoThreadConfig { poll: Duration::from_micros(100), fifo_priority: None };
+    let io = ThreadedPolicyIo::spawn(&services, "noalloc-loop", io_config).unwrap();
     let mut r =
         rig::rig_with_io(ModeName::Autonomous, [0.2, 0.7, 0.4], None, None, Some(Box::new(io)));
     let done = Arc::new(AtomicBool::new(false));

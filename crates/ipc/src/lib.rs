@@ -6,6 +6,7 @@
 //! |---|---|---|---|
 //! | `<prefix>state` | publish-subscribe | [`StateFrame`] (`bilate::StateFrame`) | daemon → clients, every policy period |
 //! | `<prefix>command` | publish-subscribe | [`CommandFrame`] (`bilate::CommandFrame`) | clients → daemon |
+//! | `<prefix>command` | event | none | clients → daemon, one notification per command sent |
 //! | `<prefix>control` | request-response | [`ControlRequest`] → [`ControlResponse`] | operator tools → daemon |
 //!
 //! Both pub-sub services use safe overflow (a full buffer overwrites its oldest sample), so

@@ -22,7 +22,8 @@ pub struct BadServiceName {
 pub struct ServiceNames {
     /// `<prefix>state`.
     pub state: String,
-    /// `<prefix>command`.
+    /// `<prefix>command` (the name of both the command publish-subscribe service and the
+    /// `command` event service clients notify after each command).
     pub command: String,
     /// `<prefix>control`.
     pub control: String,

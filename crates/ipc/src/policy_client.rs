@@ -1,10 +1,12 @@
-//! A policy client's side of the policy services: the `state` subscriber and the `command`
-//! publisher (the policy host, examples, benches, tests).
+//! A policy client's side of the policy services: the `state` subscriber, the `command`
+//! publisher and the `command` event's notifier, which wakes the daemon's I/O thread after
+//! every command sent (the policy host, examples, benches, tests).
 
 use std::time::{Duration, Instant};
 
 use bilateral::{CommandFrame, StateFrame};
 use iceoryx2::node::Node;
+use iceoryx2::port::notifier::{Notifier, NotifierCreateError};
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
 use iceoryx2::prelude::ipc;
@@ -43,14 +45,20 @@ pub enum PolicyClientError {
     /// The `command` publisher could not be created.
     #[error("iceoryx2: cannot create a command publisher: {0}")]
     Publisher(#[source] PublisherCreateError),
+    /// The `command` event notifier could not be created.
+    #[error("iceoryx2: cannot create a command event notifier: {0}")]
+    Notifier(#[source] NotifierCreateError),
 }
 
-/// A policy client's side: `state` subscriber and `command` publisher.
+/// A policy client's side: `state` subscriber, `command` publisher, `command` notifier.
 pub struct PolicyClient {
     /// Receives state frames.
     pub subscriber: Subscriber<ipc::Service, StateFrame, ()>,
-    /// Sends command frames.
+    /// Sends command frames ([`PolicyClient::send`] also notifies; a frame sent on this
+    /// port alone reaches the daemon at its I/O thread's next poll, `ipc.io_poll_us`).
     pub publisher: Publisher<ipc::Service, CommandFrame, ()>,
+    /// Notifies the `command` event service: wakes the daemon's I/O thread.
+    pub notifier: Notifier<ipc::Service>,
     _node: Node<ipc::Service>,
 }
 
@@ -106,11 +114,18 @@ impl PolicyClient {
                 Err(_) => retry(&names.command)?,
             }
         };
+        let event = loop {
+            match node.service_builder(&service_name(&names.command)?).event().open() {
+                Ok(s) => break s,
+                Err(_) => retry(&names.command)?,
+            }
+        };
         let subscriber =
             state.subscriber_builder().create().map_err(PolicyClientError::Subscriber)?;
         let publisher =
             command.publisher_builder().create().map_err(PolicyClientError::Publisher)?;
-        Ok(Self { subscriber, publisher, _node: node })
+        let notifier = event.notifier_builder().create().map_err(PolicyClientError::Notifier)?;
+        Ok(Self { subscriber, publisher, notifier, _node: node })
     }
 
     /// The next state frame received, oldest first, if any (never blocks).
@@ -138,8 +153,14 @@ impl PolicyClient {
         latest
     }
 
-    /// Sends one command frame.
+    /// Sends one command frame and notifies the `command` event service (the daemon's I/O
+    /// thread wakes for it at once). `false` when the frame could not be sent; a failed
+    /// notification only delays the frame to the daemon's next poll.
     pub fn send(&self, frame: &CommandFrame) -> bool {
-        self.publisher.send_copy(*frame).is_ok()
+        let sent = self.publisher.send_copy(*frame).is_ok();
+        if sent {
+            let _ = self.notifier.notify();
+        }
+        sent
     }
 }

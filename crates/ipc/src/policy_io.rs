@@ -1,12 +1,15 @@
 //! The daemon's side of the policy services: the loop's non-blocking [`PolicyIo`], and
-//! [`IceoryxPolicyIo`], which creates `<prefix>state` and `<prefix>command` with the
-//! contract's settings and holds the `state` publisher and the `command` subscriber.
+//! [`IceoryxPolicyIo`], which creates `<prefix>state`, `<prefix>command` and the `command`
+//! event service with the contract's settings and holds the `state` publisher, the `command`
+//! subscriber and the event's listener (clients notify it after each command they send).
 
 use bilateral::{CommandFrame, StateFrame};
 use iceoryx2::node::Node;
+use iceoryx2::port::listener::{Listener, ListenerCreateError};
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
-use iceoryx2::prelude::ipc;
+use iceoryx2::prelude::{FileDescriptorBased, ipc};
+use iceoryx2::service::builder::event::EventOpenOrCreateError;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
 use thiserror::Error;
 
@@ -85,19 +88,36 @@ pub enum PolicyIoOpenError {
         /// iceoryx2's reason.
         source: SubscriberCreateError,
     },
+    /// The `command` event service could not be created or opened.
+    #[error("iceoryx2: cannot open event service {service}: {source}")]
+    Event {
+        /// The service.
+        service: String,
+        /// iceoryx2's reason.
+        source: EventOpenOrCreateError,
+    },
+    /// The `command` event listener could not be created.
+    #[error("iceoryx2: cannot create the listener of event service {service}: {source}")]
+    Listener {
+        /// The service.
+        service: String,
+        /// iceoryx2's reason.
+        source: ListenerCreateError,
+    },
 }
 
-/// The daemon's `state` publisher and `command` subscriber.
+/// The daemon's `state` publisher, `command` subscriber and `command` event listener.
 pub struct IceoryxPolicyIo {
     publisher: Publisher<ipc::Service, StateFrame, ()>,
     subscriber: Subscriber<ipc::Service, CommandFrame, ()>,
+    command_events: Listener<ipc::Service>,
     // Last: the ports must drop before their node.
     _node: Node<ipc::Service>,
 }
 
 impl IceoryxPolicyIo {
-    /// Creates (or opens) both services under `services.prefix` and the two ports, on a node
-    /// of its own named `node_name`.
+    /// Creates (or opens) the three services under `services.prefix` (`state`, `command` and
+    /// the `command` event) and the three ports, on a node of its own named `node_name`.
     pub fn open(services: &PolicyServices, node_name: &str) -> Result<Self, PolicyIoOpenError> {
         let names = ServiceNames::new(&services.prefix);
         let node = node(node_name)?;
@@ -136,7 +156,35 @@ impl IceoryxPolicyIo {
             command.subscriber_builder().buffer_size(buffer).create().map_err(|source| {
                 PolicyIoOpenError::Subscriber { service: names.command.clone(), source }
             })?;
-        Ok(Self { publisher, subscriber, _node: node })
+        // Last: a client that finds the event service finds the other two as well.
+        let event = node
+            .service_builder(&service_name(&names.command)?)
+            .event()
+            .max_notifiers(clients)
+            .max_listeners(2)
+            .max_nodes(clients + 4)
+            .open_or_create()
+            .map_err(|source| PolicyIoOpenError::Event {
+                service: names.command.clone(),
+                source,
+            })?;
+        let command_events = event.listener_builder().create().map_err(|source| {
+            PolicyIoOpenError::Listener { service: names.command.clone(), source }
+        })?;
+        Ok(Self { publisher, subscriber, command_events, _node: node })
+    }
+
+    /// The file descriptor of the `command` event listener: readable while a client's
+    /// notification (one per command sent) is pending. For `poll(2)` only; it lives as long
+    /// as `self`.
+    pub fn command_event_fd(&self) -> i32 {
+        // SAFETY: only read, never closed here; the listener owns it for its lifetime.
+        unsafe { self.command_events.file_descriptor().native_handle() }
+    }
+
+    /// Consumes the pending `command` notifications (never blocks); how many there were.
+    pub fn take_command_events(&self) -> u64 {
+        self.command_events.try_wait(|_| {}).unwrap_or(0)
     }
 }
 
