@@ -1,5 +1,6 @@
 //! Prints a trial's events and a trace of spoon, food and fork every 100 ms (debugging aid;
-//! `TRACE_MS=10` for another period, `TRACE_FROM_S`/`TRACE_TO_S` for a window).
+//! `TRACE_MS=10` for another period, `TRACE_FROM_S`/`TRACE_TO_S` for a window, `SCN_EXTRA` for
+//! scenario keys, `FOOD_EXTRA` for keys of its `[food]` table, e.g. `stiffness_n_m = 9000`).
 //! `cargo run -p sim_touch --example trial_trace -- FOOD MODE SEED`
 
 use bilateral::{ControllerConfig, Mode};
@@ -70,7 +71,9 @@ fn main() {
         to_s: env_f("TRACE_TO_S", f64::INFINITY),
     };
     let extra = std::env::var("SCN_EXTRA").unwrap_or_default().replace("\\n", "\n");
-    let text = format!("name = \"{food}\"\n{extra}\n[food]\nname = \"{food}\"\n");
+    let food_extra = std::env::var("FOOD_EXTRA").unwrap_or_default().replace("\\n", "\n");
+    let text =
+        format!("name = \"{food}\"\n{extra}\n[food]\nname = \"{food}\"\n{food_extra}\n");
     let scenario = Scenario::from_toml(&text, "inline").unwrap();
     let s = run_trial(
         &scenario,

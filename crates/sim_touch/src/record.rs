@@ -96,6 +96,15 @@ pub fn world_sample(w: &World, c: &Contacts, t_ns: u64) -> WorldSample {
     }
 }
 
+/// Queue capacity of a lock-step trial's recorder [records]: about 0.7 s of samples at 6
+/// records per sample, or 6 ms of a lock-step trial running 100× real time. The trial waits
+/// for room when the queue is full (no record is lost), so a longer queue buys nothing; a
+/// short one keeps the ring (192 bytes a slot) and the `/world` records in flight within a
+/// few hundred pages, which the trial's thread would otherwise fault in one by one: the
+/// daemon's default of 16384 (3 MB, 3 s for a real-time loop that must never wait) cost a
+/// lock-step trial ≈ 1500 page faults on its own thread (BENCHMARKS.md, Recording).
+pub const LOCKSTEP_QUEUE_RECORDS: usize = 4096;
+
 /// Writes a trial to an MCAP file.
 pub struct McapTrialSink {
     recorder: Option<Recorder>,
@@ -108,7 +117,9 @@ pub struct McapTrialSink {
 impl McapTrialSink {
     /// Starts the writer thread for `path` with the run's self-description.
     pub fn create(path: &Path, metadata: RunMetadata) -> Result<Self, StartError> {
-        let (recorder, sink) = Recorder::start(path, RecorderConfig::default(), metadata)?;
+        let config =
+            RecorderConfig { queue_capacity: LOCKSTEP_QUEUE_RECORDS, ..RecorderConfig::default() };
+        let (recorder, sink) = Recorder::start(path, config, metadata)?;
         Ok(Self { recorder: Some(recorder), sink, lost: 0, saturated: false, at_limit: false })
     }
 

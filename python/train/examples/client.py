@@ -15,14 +15,17 @@ import iceoryx2 as iox2
 from bilate.frames import CommandFrame, StateFrame
 
 
-def open_service(node: iox2.Node, name: str, payload: type, timeout_s: float = 10.0):
-    """Open a service the daemon created, waiting for it up to `timeout_s`."""
+def open_service(node: iox2.Node, name: str, payload: type | None, timeout_s: float = 10.0):
+    """Open a service the daemon created (publish-subscribe of `payload`, or the event service
+    of that name for `payload=None`), waiting for it up to `timeout_s`."""
     deadline = time.monotonic() + timeout_s
     while True:
         try:
             builder = node.service_builder(iox2.ServiceName.new(name))
+            if payload is None:
+                return builder.event().open()
             return builder.publish_subscribe(payload).open()
-        except iox2.PublishSubscribeOpenError:
+        except (iox2.PublishSubscribeOpenError, iox2.EventOpenError):
             if time.monotonic() > deadline:
                 raise
             time.sleep(0.02)
@@ -40,6 +43,9 @@ def main() -> None:
     subscriber = state_service.subscriber_builder().create()
     publisher = open_service(node, args.prefix + "command", CommandFrame).publisher_builder()
     publisher = publisher.create()
+    # One notification after each command wakes the daemon's I/O thread at once
+    # (docs/ipc-contract.md); without it the command waits for the thread's next poll.
+    notifier = open_service(node, args.prefix + "command", None).notifier_builder().create()
     print(f"client.py: connected to {args.prefix}state / {args.prefix}command", flush=True)
     while True:
         sample = subscriber.receive()
@@ -52,6 +58,7 @@ def main() -> None:
             theta, [0.0] * 3, [0.0] * 3, seq=state.seq, time_ns=state.time_ns, episode=state.episode
         )
         publisher.send_copy(frame)
+        notifier.notify()
 
 
 if __name__ == "__main__":

@@ -231,8 +231,12 @@ pub fn example_client() -> PathBuf {
     let path = profile_dir.join("examples").join("client");
     if !path.exists() {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        // The profile this test was built in (`target/<profile>/deps/…`), so the client lands
+        // beside it: a `--release` test run needs a release client.
+        let release = profile_dir.file_name().is_some_and(|n| n == "release");
         let ok = Command::new(cargo)
             .args(["build", "-p", "daemon", "--example", "client"])
+            .args(release.then_some("--release"))
             .status()
             .map(|s| s.success())
             .unwrap_or(false);
