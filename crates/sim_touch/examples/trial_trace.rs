@@ -72,8 +72,7 @@ fn main() {
     };
     let extra = std::env::var("SCN_EXTRA").unwrap_or_default().replace("\\n", "\n");
     let food_extra = std::env::var("FOOD_EXTRA").unwrap_or_default().replace("\\n", "\n");
-    let text =
-        format!("name = \"{food}\"\n{extra}\n[food]\nname = \"{food}\"\n{food_extra}\n");
+    let text = format!("name = \"{food}\"\n{extra}\n[food]\nname = \"{food}\"\n{food_extra}\n");
     let scenario = Scenario::from_toml(&text, "inline").unwrap();
     let s = run_trial(
         &scenario,
