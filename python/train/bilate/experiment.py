@@ -26,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import platform
 import shutil
 import sys
 import time
@@ -73,6 +74,24 @@ def code_digest() -> str:
     return h.hexdigest()[:16]
 
 
+def cpu_model() -> str:
+    """This machine's CPU model (Linux /proc/cpuinfo; else what `platform` knows)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key.strip() == "model name" and value.strip():
+                return value.strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown"
+
+
+def machine_record() -> dict:
+    """The machine that trains: training results depend on how its CPU's kernels round
+    (docs/portability.md), evaluation does not."""
+    return {"cpu": cpu_model(), "arch": platform.machine(), "cores": os.cpu_count() or 1}
+
+
 def protocol_record(p: Protocol, scenarios: Path) -> dict:
     """What OUT/protocol.json holds: the protocol, its digest, versions, scenario hashes."""
     import bilate_sim
@@ -93,6 +112,7 @@ def protocol_record(p: Protocol, scenarios: Path) -> dict:
         },
         "judge": "crates/sim_touch/src/judge.rs of bilate_sim " + bilate_sim.__version__,
         "code": code_digest(),
+        "machine": machine_record(),
         "scenarios": {name: _file_hash(scenarios / name) for name in sorted(files)},
     }
 
@@ -110,6 +130,13 @@ def _check_protocol(out: Path, record: dict) -> None:
             raise ExperimentError(
                 f"{out} holds an experiment of another protocol "
                 f"({old.get('protocol', {}).get('name', '?')}); use a new --out or --fresh"
+            )
+        old_cpu = old.get("machine", {}).get("cpu")
+        if old_cpu is not None and old_cpu != record["machine"]["cpu"]:
+            print(
+                f"experiment: {out} was begun on another CPU ({old_cpu}); stages trained here "
+                "may round differently (docs/portability.md)",
+                file=sys.stderr,
             )
         if old.get("code") != record["code"]:
             raise ExperimentError(

@@ -71,8 +71,9 @@ class TrainSpec:
     """Whole trials held out for validation."""
     remedies: tuple[str, ...] = ()
     """Beyond-paper variants trained beside each paper model (keys of `REMEDIES`)."""
-    input_noise: float = 0.05
-    """Input-noise standard deviation of the noise remedies (normalised units)."""
+    input_noise: float = 0.2
+    """Input-noise standard deviation of the noise remedies (normalised units; 0.2 was
+    chosen on the trained foods' own partners, docs/experiment.md)."""
     dagger_betas: tuple[float, ...] = (0.8, 0.6, 0.4, 0.2, 0.0)
     """The dagger remedy's rounds, as the operator's share of the slave's command in each
     round's collection (1: the operator alone; 0: the previous round's model alone)."""

@@ -157,6 +157,7 @@ def diagnose(results: dict, name: str) -> dict:
 def write_report(out: Path, protocol, record: dict, specs, summaries: dict) -> dict:
     """Runs the figure trials, writes figures, results.json and report.md; returns results."""
     from bilate.report_figures import draw_totals, make_figures
+    from bilate.report_trials import trial_pictures
 
     results = collect_results(out, protocol, record, specs, summaries)
     models = {s.name: out / "models" / s.name for s in specs}
@@ -166,6 +167,7 @@ def write_report(out: Path, protocol, record: dict, specs, summaries: dict) -> d
         "files": fig.get("files", {}),
         "runs": fig.get("runs", {}),
         "prediction": fig.get("prediction", {}),
+        "trials": trial_pictures(out, models, results["tables"].get("paper", {})),
     }
     results["findings"] = findings(results)
     results["diagnosis"] = {n: diagnose(results, n) for n in results["tables"].get("paper", {})}

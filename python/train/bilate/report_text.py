@@ -96,6 +96,16 @@ def _epochs_text(train: dict) -> str:
     return text
 
 
+def _machine_text(rec: dict) -> list[str]:
+    m = rec.get("machine")
+    if not m:
+        return []
+    return [
+        f"- Trained on: {m['cpu']} ({m['arch']}, {m['cores']} cores). Training results depend "
+        "on the CPU's rounding (docs/portability.md); evaluating a given model does not."
+    ]
+
+
 def render(results: dict, fig: dict) -> str:
     """report.md."""
     rec = results["protocol"]
@@ -122,6 +132,7 @@ def render(results: dict, fig: dict) -> str:
         f"(from {proto['eval']['seed']}) are disjoint from collection seeds "
         f"(from {proto['collect']['seed']}).",
         f"- Versions: {', '.join(f'{k} {v}' for k, v in rec['versions'].items())}.",
+        *_machine_text(rec),
         f"- Protocol: {proto['collect']['trials_per_food']} demonstrations per trained food and "
         f"collection method; {_epochs_text(proto['train'])}; batch 100, Adam "
         f"(lr {proto['train'].get('lr', 1e-3):g}), MSE, 2x50 LSTM; "
@@ -144,11 +155,43 @@ def render(results: dict, fig: dict) -> str:
     lines += _diagnostics_text(results)
     lines += _beyond_text(results)
     lines += _demos_text(results)
+    lines += _trials_text(results)
     lines += ["", "## Figures", ""]
     for key, name in fig.get("files", {}).items():
         lines.append(f"![{key}](figures/{name})")
         lines.append("")
     return "\n".join(lines) + "\n"
+
+
+def _trials_text(results: dict) -> list[str]:
+    """One successful and one failed trial per model, linked (`bilate.report_trials`)."""
+    trials = results.get("figures", {}).get("trials", {})
+    if not trials:
+        return []
+    lines = [
+        "",
+        "## One success and one failure per model",
+        "",
+        "The first success and the first failure of each model on the paper's conditions "
+        "(Table III's order), run again with recording and drawn by `bilate show` (side and "
+        "top views, contact forces, phases); the recording lies beside each picture.",
+        "",
+    ]
+    for name, kinds in trials.items():
+        label = LABELS.get(name, name)
+        parts = []
+        for kind in ("success", "failure"):
+            t = kinds.get(kind)
+            if t is None:
+                parts.append(f"no {kind} on the paper's conditions")
+                continue
+            what = "served" if t["verdict"] == "ok" else t["verdict"]
+            note = "" if t["reproduced"] else f" (re-run gave {t['rerun_verdict']}: not this trial)"
+            parts.append(
+                f"[{kind}: {t['condition']} seed {t['seed']}, {what}](figures/{t['picture']}){note}"
+            )
+        lines.append(f"- {label}: " + "; ".join(parts))
+    return lines
 
 
 _KIND_TEXT = {

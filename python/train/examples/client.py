@@ -15,20 +15,30 @@ import iceoryx2 as iox2
 from bilate.frames import CommandFrame, StateFrame
 
 
-def open_service(node: iox2.Node, name: str, payload: type | None, timeout_s: float = 10.0):
-    """Open a service the daemon created (publish-subscribe of `payload`, or the event service
-    of that name for `payload=None`), waiting for it up to `timeout_s`."""
+def _wait_open(open_fn, timeout_s: float):
+    """Call `open_fn` until the daemon has created the service, up to `timeout_s`."""
     deadline = time.monotonic() + timeout_s
     while True:
         try:
-            builder = node.service_builder(iox2.ServiceName.new(name))
-            if payload is None:
-                return builder.event().open()
-            return builder.publish_subscribe(payload).open()
+            return open_fn()
         except (iox2.PublishSubscribeOpenError, iox2.EventOpenError):
             if time.monotonic() > deadline:
                 raise
             time.sleep(0.02)
+
+
+def open_service(node: iox2.Node, name: str, payload: type, timeout_s: float = 10.0):
+    """Open the publish-subscribe service of `payload` the daemon created."""
+    service = node.service_builder
+    return _wait_open(
+        lambda: service(iox2.ServiceName.new(name)).publish_subscribe(payload).open(), timeout_s
+    )
+
+
+def open_event(node: iox2.Node, name: str, timeout_s: float = 10.0):
+    """Open the event service of that name the daemon created."""
+    service = node.service_builder
+    return _wait_open(lambda: service(iox2.ServiceName.new(name)).event().open(), timeout_s)
 
 
 def main() -> None:
@@ -45,7 +55,7 @@ def main() -> None:
     publisher = publisher.create()
     # One notification after each command wakes the daemon's I/O thread at once
     # (docs/ipc-contract.md); without it the command waits for the thread's next poll.
-    notifier = open_service(node, args.prefix + "command", None).notifier_builder().create()
+    notifier = open_event(node, args.prefix + "command").notifier_builder().create()
     print(f"client.py: connected to {args.prefix}state / {args.prefix}command", flush=True)
     while True:
         sample = subscriber.receive()

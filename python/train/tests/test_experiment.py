@@ -44,6 +44,7 @@ def _stable(results: dict) -> dict:
     out["losses"] = {n: m["training"] for n, m in results["models"].items()}
     out["runs"] = results["figures"]["runs"]
     out["prediction"] = results["figures"]["prediction"]
+    out["trials"] = results["figures"]["trials"]
     out["digest"] = results["protocol"]["digest"]
     return out
 
@@ -105,9 +106,26 @@ def test_outputs_have_the_papers_shape(mini) -> None:
     for name in results["figures"]["files"].values():
         assert (out / "figures" / name).stat().st_size > 1000
     assert {"joint1_speed", "pushback", "totals"} <= set(results["figures"]["files"])
+    # One success and one failure per model, re-run and drawn: the re-run is the trial the
+    # evaluation judged (same verdict), and each picture and recording is on disk.
+    trials = results["figures"]["trials"]
+    assert set(trials) == set(results["tables"]["paper"])
+    for name, kinds in trials.items():
+        verdicts = [v for r in results["tables"]["paper"][name]["rows"] for _, v in r["verdicts"]]
+        assert ("success" in kinds) == ("ok" in verdicts)
+        assert ("failure" in kinds) == any(v != "ok" for v in verdicts)
+        for t in kinds.values():
+            assert t["reproduced"], (name, t)
+            assert (out / "figures" / t["picture"]).stat().st_size > 1000
+            assert (out / "figures" / t["recording"]).stat().st_size > 1000
+            assert f"figures/{t['picture']}" in report
+    assert "## One success and one failure per model" in report
     protocol = json.loads((out / "protocol.json").read_text())
     assert protocol["digest"] == load_protocol(mini["protocol"]).digest()
     assert "salad1.toml" in protocol["scenarios"]
+    # Training depends on the CPU's rounding, so the record names the machine that trained.
+    assert protocol["machine"]["cpu"] and protocol["machine"]["cores"] >= 1
+    assert f"Trained on: {protocol['machine']['cpu']}" in report
 
 
 def test_same_protocol_same_tables_whatever_the_worker_count(mini) -> None:
