@@ -26,6 +26,10 @@ const PUSH_SPEED_M_S: f64 = 0.09;
 /// whether or not the spoon has come up yet [s]. A person who holds food on someone's spoon
 /// with a fork says "go" by moving, not by waiting to be asked.
 const LEAD_AFTER_PRESS_S: f64 = 0.1;
+/// How long the lead takes to blend from where the hand's plan is when it starts into the
+/// transport arc [s] (the duration of the approach's reach). A hand's movement starts from
+/// where the hand is and accelerates smoothly (minimum jerk); its plan never steps.
+const LEAD_BLEND_S: f64 = 0.25;
 
 /// Phase of the partner's plan.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -77,6 +81,9 @@ pub struct Partner {
     pushback_at: Vec<f64>,
     transport_radius_m: f64,
     transport_from_rad: f64,
+    /// Horizontal gap from the transport arc's start to the hand's target when the lead
+    /// began; faded out over `LEAD_BLEND_S`.
+    lead_offset: Vector3<f64>,
     felt: Vec<f64>,
     felt_norm: Vec<f64>,
     settled_s: f64,
@@ -113,6 +120,7 @@ impl Partner {
             pushback_at,
             transport_radius_m: 0.0,
             transport_from_rad: 0.0,
+            lead_offset: Vector3::zeros(),
             felt: vec![0.0; (FEEL_DELAY_S / 1e-3) as usize + 1],
             felt_norm: vec![0.0; (FEEL_DELAY_S / 1e-3) as usize + 1],
             settled_s: 0.0,
@@ -228,7 +236,8 @@ impl Partner {
                             + (plate_b_angle(&self.geo) - self.transport_from_rad)
                                 * min_jerk(dt / self.transport_s)
                             + self.spec.pushback_rad * self.pushback(dt);
-                        let p = self.arc_point(angle, self.transport_radius_m, 0.0);
+                        let p = self.arc_point(angle, self.transport_radius_m, 0.0)
+                            + self.lead_offset * (1.0 - min_jerk(dt / LEAD_BLEND_S));
                         Vector3::new(p.x, 0.0, p.z)
                     }
                     _ => unreachable!("press and transport only"),
@@ -257,6 +266,13 @@ impl Partner {
                             let d = seen.food - Vector3::new(0.0, 0.0, -self.geo.nominal.l1_m);
                             self.transport_radius_m = (d.x * d.x + d.z * d.z).sqrt();
                             self.transport_from_rad = self.geo.arc_angle(&seen.food);
+                            let start = self.arc_point(
+                                self.transport_from_rad,
+                                self.transport_radius_m,
+                                0.0,
+                            );
+                            self.lead_offset =
+                                Vector3::new(self.target.x - start.x, 0.0, self.target.z - start.z);
                             self.settled_s = 0.0;
                             self.enter(PartnerPhase::Transport, t_s, fork);
                         }

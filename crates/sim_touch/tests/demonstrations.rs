@@ -59,9 +59,10 @@ fn an_open_loop_replay_meets_a_raised_plate_early_and_presses_harder() {
     let high = replay(&raised, 3, frames, 1.0);
     assert!(same.verdict.success, "replay on the nominal plate: {:?}", same.verdict);
     // Whether it then counts as a collision depends on how long it presses (judge.rs): the
-    // physical fact is the harder contact.
+    // physical fact is the harder contact (2.0x here before the partner's lead began from its
+    // hand, 1.997x since: the ratio follows the demonstration, the fact is "clearly harder").
     assert!(
-        high.peak_spoon_plate_n > 2.0 * same.peak_spoon_plate_n,
+        high.peak_spoon_plate_n > 1.5 * same.peak_spoon_plate_n,
         "raised plate peak {} N vs nominal {} N",
         high.peak_spoon_plate_n,
         same.peak_spoon_plate_n

@@ -1,0 +1,58 @@
+//! The partner's lead starts where its hand is: a hand's plan never steps (docs/sim.md, the
+//! partner, "The lead starts where the hand is"). Its velocity at the lead's start is that of a
+//! minimum-jerk movement beginning at rest, not the millimetres-per-millisecond of a jump onto
+//! the transport arc that kicked the fork through the hand's damping.
+
+use bilateral::{ControllerConfig, Mode};
+use sim_touch::{Drive, Sample, TrialSink, run_trial};
+
+mod common;
+use common::scenario;
+
+/// The partner's plan speed |target_v| [m/s] per sample, and when its lead began [s].
+#[derive(Default)]
+struct PlanSpeed {
+    t_s: Vec<f64>,
+    speed_m_s: Vec<f64>,
+    lead_at_s: Option<f64>,
+}
+
+impl TrialSink for PlanSpeed {
+    fn sample(&mut self, s: &Sample<'_>) {
+        self.t_s.push(s.t_s);
+        self.speed_m_s.push(s.world.fork_hand.target_v.norm());
+    }
+    fn event(&mut self, t_s: f64, kind: &str, detail: &str) {
+        if kind == "phase" && detail == "partner:transport" && self.lead_at_s.is_none() {
+            self.lead_at_s = Some(t_s);
+        }
+    }
+}
+
+#[test]
+fn the_lead_starts_from_the_hand_without_a_step() {
+    // A food the tines hold (salad 1) and a ball they cannot (the fork presses beside it).
+    for food in ["salad1", "pingpong"] {
+        for seed in 0..3 {
+            let mut sink = PlanSpeed::default();
+            let drive = Drive::Teleop(Mode::Teleop4ch);
+            let s = scenario(food, "");
+            run_trial(&s, drive, seed, &ControllerConfig::default(), Some(&mut sink))
+                .expect("trial runs");
+            let t0 = sink.lead_at_s.unwrap_or_else(|| panic!("{food} {seed}: no lead"));
+            // The first 50 ms of the lead: a minimum-jerk blend of a gap of at most a few
+            // centimetres over 0.25 s moves at well under 0.1 m/s there (peak 1.875 d / T).
+            let peak = sink
+                .t_s
+                .iter()
+                .zip(&sink.speed_m_s)
+                .filter(|(t, _)| **t >= t0 && **t < t0 + 0.05)
+                .map(|(_, v)| *v)
+                .fold(0.0f64, f64::max);
+            assert!(
+                peak < 0.1,
+                "{food} seed {seed}: the plan moves at {peak:.3} m/s as the lead starts"
+            );
+        }
+    }
+}
