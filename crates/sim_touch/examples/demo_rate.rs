@@ -1,5 +1,7 @@
 //! Demonstration success rate of the simulated operator over seeded trials.
 //! `cargo run --release -p sim_touch --example demo_rate -- [4ch|possym] [TRIALS_PER_FOOD]`
+//! `FOODS=a,b` picks catalogue foods (`SCN_EXTRA` adds TOML lines to each); `SCENARIOS=f,g`
+//! runs scenario files instead (`SCENARIOS=scenarios/pingpong.toml,...`).
 
 use std::collections::BTreeMap;
 
@@ -19,14 +21,31 @@ fn main() {
     let foods: Vec<String> = std::env::var("FOODS")
         .map(|f| f.split(',').map(String::from).collect())
         .unwrap_or_else(|_| ["salad1", "salad2", "pasta", "orange"].map(String::from).to_vec());
-    for food in &foods {
-        let text = format!("name = \"{food}\"\n{extra}\n[food]\nname = \"{food}\"\n");
-        let scenario = Scenario::from_toml(&text, "inline").expect("valid scenario");
+    let scenarios: Vec<(String, Scenario)> = match std::env::var("SCENARIOS") {
+        Ok(files) => files
+            .split(',')
+            .map(|f| {
+                let text = std::fs::read_to_string(f).expect("scenario file reads");
+                let name = std::path::Path::new(f)
+                    .file_stem()
+                    .map_or(f.into(), |s| s.to_string_lossy().into());
+                (name, Scenario::from_toml(&text, f).expect("valid scenario"))
+            })
+            .collect(),
+        Err(_) => foods
+            .iter()
+            .map(|food| {
+                let text = format!("name = \"{food}\"\n{extra}\n[food]\nname = \"{food}\"\n");
+                (food.clone(), Scenario::from_toml(&text, "inline").expect("valid scenario"))
+            })
+            .collect(),
+    };
+    for (food, scenario) in &scenarios {
         let mut reasons: BTreeMap<String, Vec<u64>> = BTreeMap::new();
         let mut ok = 0;
         for seed in 0..n {
             let s =
-                run_trial(&scenario, Drive::Teleop(mode), seed, &ControllerConfig::default(), None)
+                run_trial(scenario, Drive::Teleop(mode), seed, &ControllerConfig::default(), None)
                     .expect("trial runs");
             if s.verdict.success {
                 ok += 1;
@@ -40,7 +59,7 @@ fn main() {
     }
     println!(
         "total {total}/{}  ({:.1} ms per trial)",
-        foods.len() as u64 * n,
-        start.elapsed().as_secs_f64() * 1000.0 / (foods.len() as u64 * n) as f64
+        scenarios.len() as u64 * n,
+        start.elapsed().as_secs_f64() * 1000.0 / (scenarios.len() as u64 * n) as f64
     );
 }

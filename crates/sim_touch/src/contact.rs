@@ -55,12 +55,18 @@ const MAX_BEHIND_M: f64 = 0.006;
 /// side where bodies are (inside the bowl, above the plate).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Profile {
-    points: [(f64, f64); 4],
+    points: [(f64, f64); MAX_POINTS],
     len: usize,
     /// Per segment, fixed at construction: (start, direction, squared length, unit left
     /// normal) — what every contact test would otherwise recompute.
-    segments: [Segment; 3],
+    segments: [Segment; MAX_POINTS - 1],
 }
+
+/// Most points of a [`Profile`].
+const MAX_POINTS: usize = 7;
+
+/// Chords approximating a dish bottom (see [`Profile::bowl`]).
+const DISH_CHORDS: usize = 4;
 
 /// One segment of a [`Profile`], with the quantities its contact test uses.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -95,22 +101,35 @@ pub struct ProfileContact {
 }
 
 impl Profile {
-    /// A profile through 2–4 points.
+    /// A profile through 2–7 points.
     pub fn new(points: &[(f64, f64)]) -> Self {
-        assert!((2..=4).contains(&points.len()), "a profile has 2 to 4 points");
-        let mut p = [(0.0, 0.0); 4];
+        assert!((2..=MAX_POINTS).contains(&points.len()), "a profile has 2 to 7 points");
+        let mut p = [(0.0, 0.0); MAX_POINTS];
         p[..points.len()].copy_from_slice(points);
-        let mut segments = [Segment::default(); 3];
+        let mut segments = [Segment::default(); MAX_POINTS - 1];
         for (seg, w) in segments.iter_mut().zip(points.windows(2)) {
             *seg = Segment::new(w[0], w[1]);
         }
         Self { points: p, len: points.len(), segments }
     }
 
-    /// A bowl: flat bottom out to `flat_m`, then a lip sloping up at `slope_rad` to `lip_m`.
-    pub fn bowl(flat_m: f64, lip_m: f64, slope_rad: f64) -> Self {
-        let rise = (lip_m - flat_m) * math::tan(slope_rad);
-        Self::new(&[(0.0, 0.0), (flat_m, 0.0), (lip_m, rise)])
+    /// A bowl: its bottom out to `bottom_m`, then a lip sloping up at `slope_rad` to
+    /// `lip_m`. The bottom is flat when `curvature_m` is 0, otherwise a spherical dish of
+    /// that radius of curvature (lowest at the centre), drawn as 4 equal-width chords.
+    pub fn bowl(bottom_m: f64, lip_m: f64, slope_rad: f64, curvature_m: f64) -> Self {
+        if curvature_m <= 0.0 {
+            let rise = (lip_m - bottom_m) * math::tan(slope_rad);
+            return Self::new(&[(0.0, 0.0), (bottom_m, 0.0), (lip_m, rise)]);
+        }
+        let dish = |rho: f64| curvature_m - (curvature_m * curvature_m - rho * rho).sqrt();
+        let mut points = [(0.0, 0.0); DISH_CHORDS + 2];
+        for (k, p) in points.iter_mut().enumerate().take(DISH_CHORDS + 1) {
+            let rho = bottom_m * k as f64 / DISH_CHORDS as f64;
+            *p = (rho, dish(rho));
+        }
+        let bottom_h = dish(bottom_m);
+        points[DISH_CHORDS + 1] = (lip_m, bottom_h + (lip_m - bottom_m) * math::tan(slope_rad));
+        Self::new(&points)
     }
 
     /// A plate: flat to `radius_m`, a rim rising `rim_m` over `rim_width_m`, then its outer
@@ -177,7 +196,7 @@ mod tests {
 
     #[test]
     fn a_sphere_resting_in_a_bowl_touches_the_bottom_and_is_pushed_in_by_the_lip() {
-        let bowl = Profile::bowl(0.016, 0.030, 0.52);
+        let bowl = Profile::bowl(0.016, 0.030, 0.52, 0.0);
         let c = bowl.contact(0.0, 0.009, 0.010).unwrap();
         assert!((c.depth_m - 0.001).abs() < 1e-12 && c.n_h == 1.0);
         let lip = bowl.contact(0.024, 0.008, 0.010).unwrap();
@@ -185,6 +204,25 @@ mod tests {
         assert!(bowl.contact(0.0, -0.015, 0.010).is_none(), "under the spoon: no contact");
         let point = bowl.contact(0.0, -0.002, 0.0).unwrap();
         assert!((point.depth_m - 0.002).abs() < 1e-12 && point.n_h == 1.0, "a point is pushed out");
+    }
+
+    #[test]
+    fn a_dish_bottom_pushes_a_resting_sphere_towards_its_centre_with_the_slope_of_the_dish() {
+        // Dish of 70 mm radius of curvature: at ρ the surface slopes by asin(ρ / R).
+        let bowl = Profile::bowl(0.016, 0.030, 0.23, 0.070);
+        let r = 0.010;
+        let rho = 0.010;
+        let h_surface = 0.070 - (0.070f64.powi(2) - rho * rho).sqrt();
+        let c = bowl.contact(rho, h_surface + r * 0.999, r).unwrap();
+        assert!(c.n_rho < 0.0, "the dish pushes inwards");
+        let slope = (-c.n_rho).atan2(c.n_h);
+        let expected = (rho / 0.070f64).asin();
+        assert!((slope - expected).abs() < 0.03, "normal tilted {slope} rad, dish {expected} rad");
+        let centre = bowl.contact(0.0, r * 0.999, r).unwrap();
+        assert!(centre.n_h > 0.9995, "level at the centre: n_h {}", centre.n_h);
+        let (lip_rho, lip_h) = bowl.last();
+        let bottom_h = 0.070 - (0.070f64.powi(2) - 0.016f64.powi(2)).sqrt();
+        assert!(lip_rho == 0.030 && (lip_h - bottom_h - 0.014 * 0.23f64.tan()).abs() < 1e-12);
     }
 
     #[test]

@@ -117,6 +117,7 @@ impl WorldGeometry {
                 spec.spoon_flat_radius_m,
                 spec.spoon_lip_radius_m,
                 spec.spoon_lip_slope_rad,
+                spec.spoon_bottom_curvature_m,
             ),
             bowl_lip_m: spec.spoon_lip_radius_m,
             plate_a: plate(spec.plate_a_theta1_rad),

@@ -97,8 +97,12 @@ pub struct WorldSpec {
     /// Extra spoon length (paper condition: +0.02); the base is moved back so the tip
     /// meets the plates as before [m].
     pub spoon_extension_m: f64,
-    /// Flat bottom radius of the spoon bowl [m].
+    /// Radius of the spoon bowl's bottom, inside its sloping lip [m] (the key's name is from
+    /// when the bottom was flat).
     pub spoon_flat_radius_m: f64,
+    /// Radius of curvature of the bowl's bottom, a spherical dish lowest at the centre [m];
+    /// 0 makes it flat. A real spoon's bowl is concave throughout (docs/sim.md).
+    pub spoon_bottom_curvature_m: f64,
     /// Lip (outer) radius of the spoon bowl [m].
     pub spoon_lip_radius_m: f64,
     /// Lip slope [rad].
@@ -125,6 +129,7 @@ impl Default for WorldSpec {
             spoon_extension_m: 0.0,
             spoon_flat_radius_m: 0.016,
             spoon_lip_radius_m: 0.030,
+            spoon_bottom_curvature_m: 0.0,
             spoon_lip_slope_rad: 0.35,
             food_offset_m: 0.02,
             food_jitter_m: 0.004,
@@ -319,6 +324,13 @@ impl Scenario {
         let w = &self.world;
         if w.spoon_flat_radius_m >= w.spoon_lip_radius_m {
             return Err(bad("world.spoon_flat_radius_m", "must be below spoon_lip_radius_m"));
+        }
+        let curvature = w.spoon_bottom_curvature_m;
+        if curvature > 0.0 && curvature < w.spoon_flat_radius_m {
+            return Err(bad(
+                "world.spoon_bottom_curvature_m",
+                "must be 0 (flat) or at least spoon_flat_radius_m",
+            ));
         }
         Ok(())
     }

@@ -34,6 +34,11 @@ pub const SCENARIO_RANGES: &[Row] = &[
     r("world.spoon_extension_m", Range::closed(0.0, 0.2), ""),
     r("world.spoon_flat_radius_m", Range::above(0.0, 0.1), "below `spoon_lip_radius_m`"),
     r("world.spoon_lip_radius_m", Range::above(0.0, 0.1), ""),
+    r(
+        "world.spoon_bottom_curvature_m",
+        Range::closed(0.0, 10.0),
+        "0 (flat) or at least `spoon_flat_radius_m`",
+    ),
     r("world.spoon_lip_slope_rad", Range::above(0.0, FRAC_PI_2), ""),
     r("world.food_offset_m", Range::closed(-0.5, 0.5), ""),
     r("world.food_jitter_m", Range::closed(0.0, 0.1), ""),

@@ -14,6 +14,11 @@ fn tilted(food: &str, tilt_rad: f64, flat: bool) -> (f64, bool) {
     let spec = WorldSpec {
         // A flat spoon (no lip) isolates sliding friction from the bowl's shape.
         spoon_lip_slope_rad: if flat { 1e-3 } else { WorldSpec::default().spoon_lip_slope_rad },
+        spoon_bottom_curvature_m: if flat {
+            0.0
+        } else {
+            WorldSpec::default().spoon_bottom_curvature_m
+        },
         ..WorldSpec::default()
     };
     let geo = WorldGeometry::new(&spec);

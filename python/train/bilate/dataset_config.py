@@ -30,6 +30,12 @@ class DatasetConfig:
     """Model period [s]: spacing of the resampled steps; a multiple of `source_period_s`."""
     horizon_s: float = 0.02
     """Prediction horizon [s]: target time minus input time; a multiple of `source_period_s`."""
+    target_mean_s: float = 0.0
+    """0: the target is the sample `horizon_s` after the input (the paper). Otherwise the
+    target's mean over [horizon_s, horizon_s + target_mean_s) after the input; with
+    `target_mean_s` = `period_s` that is the command the output is held as over its period
+    (beyond the paper, the `hold` remedies; issue 14, rung 2). A multiple of
+    `source_period_s`."""
     source_period_s: float = 0.001
     """Sample period of the recordings [s]; every file's sample times must match it."""
     all_phases: bool = True
@@ -60,7 +66,15 @@ class DatasetConfig:
                 raise DatasetConfigError(f"{name} must be a number, got {value!r}")
             if not math.isfinite(value) or value <= 0:
                 raise DatasetConfigError(f"{name} must be positive and finite, got {value!r}")
-        for name in ("period_s", "horizon_s"):
+        mean = self.target_mean_s
+        if isinstance(mean, bool) or not isinstance(mean, int | float):
+            raise DatasetConfigError(f"target_mean_s must be a number, got {mean!r}")
+        if not math.isfinite(mean) or mean < 0:
+            raise DatasetConfigError(f"target_mean_s must be >= 0 and finite, got {mean!r}")
+        names = (
+            ("period_s", "horizon_s", "target_mean_s") if mean > 0 else ("period_s", "horizon_s")
+        )
+        for name in names:
             ratio = getattr(self, name) / self.source_period_s
             if abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio) or round(ratio) < 1:
                 raise DatasetConfigError(
@@ -90,6 +104,11 @@ class DatasetConfig:
     def lead(self) -> int:
         """Source samples between an input and its target (20 by default)."""
         return round(self.horizon_s / self.source_period_s)
+
+    @property
+    def mean_samples(self) -> int:
+        """Source samples averaged into one target (1: the paper's point target)."""
+        return max(1, round(self.target_mean_s / self.source_period_s))
 
     @property
     def phases(self) -> range:

@@ -11,7 +11,8 @@ from pathlib import Path
 from bilate.evaluate import PAPER_CONDITIONS
 from bilate.jobs import Job
 from bilate.methods import DATA_FOR, METHODS
-from bilate.protocol import REMEDIES, EvalSpec, Protocol
+from bilate.protocol import HOLD_MEAN_REMEDIES, REMEDIES, EvalSpec, Protocol
+from bilate.timing import PERIOD_S
 
 DAGGER_SEED_OFFSET = 100_000
 """Shared-control (dagger) collection seeds: disjoint from the demonstrations' and evaluation's."""
@@ -41,6 +42,8 @@ class ModelSpec:
     init: str | None = None
     """The model (a name of this experiment) whose weights and normalisation training starts
     from; None: fresh weights."""
+    target_mean_s: float = 0.0
+    """The target averaged over this long (the hold remedies: one period); 0: the paper's."""
 
 
 def model_specs(p: Protocol) -> list[ModelSpec]:
@@ -73,7 +76,12 @@ def model_specs(p: Protocol) -> list[ModelSpec]:
             continue
         for m in METHODS:
             noise = t.input_noise if noisy else 0.0
-            specs.append(ModelSpec(f"{m}+{remedy}", m, remedy, target, noise, DATA_FOR[m]))
+            mean_s = PERIOD_S if remedy in HOLD_MEAN_REMEDIES else 0.0
+            specs.append(
+                ModelSpec(
+                    f"{m}+{remedy}", m, remedy, target, noise, DATA_FOR[m], target_mean_s=mean_s
+                )
+            )
     return specs
 
 
@@ -162,6 +170,7 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                     "method": spec.method,
                     "target": spec.target,
                     "input_noise": spec.input_noise,
+                    "target_mean_s": spec.target_mean_s,
                     "epochs": spec.epochs or p.train.epochs,
                     "patience": p.train.patience if spec.patience is None else spec.patience,
                     "lr": p.train.lr,

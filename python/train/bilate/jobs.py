@@ -135,6 +135,7 @@ def run_job(job: Job) -> dict:
             seed=a["seed"],
             val_fraction=a["val_fraction"],
             input_noise=a["input_noise"],
+            target_mean_s=a.get("target_mean_s", 0.0),
             init=a.get("init", ""),
             device="cpu",
             threads=1,

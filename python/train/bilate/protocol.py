@@ -20,9 +20,16 @@ REMEDIES: dict[str, tuple[str, bool]] = {
     "residual": ("residual", False),
     "noise": ("absolute", True),
     "residual-noise": ("residual", True),
+    "hold": ("absolute", False),
+    "hold-noise": ("absolute", True),
     "dagger": ("absolute", False),
 }
 """Remedy name → (training target, input noise on): departures from the paper (DESIGN §5).
+The "hold" remedies (`HOLD_MEAN_REMEDIES`) train on the target's mean over the period the
+output is held for (`DatasetConfig.target_mean_s` = one period) instead of its value at the
+period's start: replayed as 20 ms frames, the recorded master sampled at each frame's time
+serves 61 of 80 demonstrations on their own partners, its mean over each frame's hold 78 of
+80 (`cargo run --release -p sim_touch --example replay_rate -- 20 mean`; docs/experiment.md).
 "dagger" (SM-4CH only) is DAgger with the simulated operator as the expert (issue 14): round
 r collects shared-control trials in which round r - 1's model (round 0: the paper's SM-4CH)
 drives the slave together with the operator, whose share of the command is
@@ -30,6 +37,9 @@ drives the slave together with the operator, whose share of the command is
 state the policy leads into; round r's model fine-tunes round r - 1's on the demonstrations
 plus all rounds so far.
 """
+
+HOLD_MEAN_REMEDIES = frozenset({"hold", "hold-noise"})
+"""Remedies whose target is the mean over the output's hold (one model period)."""
 
 
 class ProtocolError(Exception):

@@ -9,6 +9,10 @@ gives T_φ = ⌊(N - 1 - h - φ) / s⌋ + 1 steps for phase φ: a 7 s trial (N =
 T = 349 for every φ. With `all_phases` every offset is an extra sequence (s sequences per
 trial), otherwise only φ = 0.
 
+With `target_mean_s` > 0 the target of an input at sample k is the mean of the target
+samples k + h … k + h + w - 1 (w = target_mean_s / source_period_s), and a phase then gives
+⌊(N - h - w - φ) / s⌋ + 1 steps.
+
 Targets. "absolute" (the paper): the target state itself. "residual" (DESIGN §5, a departure
 from the paper): target(t + h) - base(t) with base = `residual_base(method, input(t))`
 (`bilate.methods`); a model's absolute prediction is its denormalised output plus that base.
@@ -41,10 +45,14 @@ def trial_pairs(trial: Trial, config: DatasetConfig) -> tuple[np.ndarray, np.nda
 def sequences(trial: Trial, config: DatasetConfig) -> list[tuple[int, np.ndarray, np.ndarray]]:
     """(phase, raw inputs [T_φ, D], raw targets [T_φ, D]) for each phase offset of a trial."""
     inputs, targets = trial_pairs(trial, config)
-    n, s, h = trial.n_samples, config.stride, config.lead
+    n, s, h, w = trial.n_samples, config.stride, config.lead, config.mean_samples
+    if w > 1:
+        # Window means by a cumulative sum: row j is the mean of targets[j : j + w].
+        c = np.concatenate([np.zeros((1, targets.shape[1])), np.cumsum(targets, axis=0)])
+        targets = (c[w:] - c[:-w]) / w
     out = []
     for phase in config.phases:
-        idx = np.arange(phase, n - h, s)
+        idx = np.arange(phase, n - h - w + 1, s)
         if idx.size == 0:
             continue
         y = targets[idx + h]

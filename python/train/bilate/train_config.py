@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from bilate.dataset_config import TARGETS, DatasetConfig
+from bilate.dataset_errors import DatasetConfigError
 from bilate.methods import parse_method
 from bilate.models import ModelConfig, ModelConfigError
 from bilate.normalizer import NORMALIZATIONS
@@ -68,6 +69,9 @@ class TrainConfig:
     """LSTM units per layer (paper: 50)."""
     num_layers: int = 2
     """LSTM layers (paper: 2)."""
+    target_mean_s: float = 0.0
+    """0: predict the target `horizon_s` ahead (the paper); otherwise its mean over that many
+    seconds from there (`DatasetConfig.target_mean_s`; the `hold` remedies use one period)."""
     input_noise: float = 0.0
     """Standard deviation of Gaussian noise added to the normalised inputs of every training
     batch (0: none, the paper). A departure from the paper, one of the remedies for
@@ -119,6 +123,10 @@ class TrainConfig:
         if not isinstance(self.init, str):
             raise TrainConfigError(f"init must be a model folder path, got {self.init!r}")
         try:
+            self.dataset_config()
+        except DatasetConfigError as exc:
+            raise TrainConfigError(str(exc)) from None
+        try:
             self.model_config()
         except ModelConfigError as exc:
             raise TrainConfigError(str(exc)) from None
@@ -128,6 +136,7 @@ class TrainConfig:
         return DatasetConfig(
             method=self.method,
             target=self.target,
+            target_mean_s=self.target_mean_s,
             all_phases=self.all_phases,
             normalization=self.normalization,
             val_fraction=self.val_fraction,

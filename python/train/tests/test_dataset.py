@@ -107,6 +107,23 @@ def test_residual_target_is_master_minus_slave_with_reaction_sign(
     np.testing.assert_allclose(residual_base("sm-4ch", t).numpy(), residual_base("sm-4ch", x[10]))
 
 
+def test_hold_mean_target_is_the_masters_mean_over_the_next_period(
+    three_trials: Path, trial_formula: Callable
+) -> None:
+    trial = read_trial(three_trials / "trial_000.mcap")
+    config = DatasetConfig(method="sm-4ch", target_mean_s=0.02)
+    phase, _, y = sequences(trial, config)[3]
+    _, master = trial_formula(0, np.arange(3 + 20 * 11, 3 + 20 * 12))
+    np.testing.assert_allclose(y[10], master.mean(axis=0), rtol=0, atol=1e-12)
+    # one step fewer than the point target: the last window must fit in the trial
+    n = trial.n_samples
+    assert phase == 3 and len(y) == (n - 20 - 20 - 3) // 20 + 1
+    point = sequences(trial, DatasetConfig(method="sm-4ch"))[3][2]
+    assert not np.allclose(y[10], point[10])
+    with pytest.raises(DatasetConfigError, match="target_mean_s"):
+        DatasetConfig(method="sm-4ch", target_mean_s=0.0105)
+
+
 def test_minmax_normalisation_spans_minus_one_to_one(three_trials: Path) -> None:
     for target in ("absolute", "residual"):
         data = load_trials(three_trials, "sm-4ch", val_fraction=0.0, target=target)
