@@ -9,7 +9,7 @@
 use std::collections::BTreeMap;
 
 use bilateral::{ControllerConfig, Method, Mode};
-use sim_touch::replay::{MasterRecorder, ReplayPolicy};
+use sim_touch::replay::{MasterRecorder, ReplayPolicy, hold_means};
 use sim_touch::{Drive, PolicyTiming, Scenario, run_trial};
 
 fn main() {
@@ -37,24 +37,7 @@ fn main() {
             let mut rec1 = MasterRecorder::new(0.001);
             run_trial(&scenario, Drive::Teleop(Mode::Teleop4ch), seed, &cfg, Some(&mut rec1))
                 .expect("trial runs");
-            let frames20 = if mean {
-                // Frame k (applied over [20k, 20k + 20) ms): the master's mean over that hold.
-                (0..rec20.frames.len())
-                    .map(|k| {
-                        let w = &rec1.frames[(20 * k).min(rec1.frames.len() - 1)
-                            ..(20 * k + 20).min(rec1.frames.len())];
-                        let mut m = [0.0; 9];
-                        for f in w {
-                            for (a, b) in m.iter_mut().zip(f) {
-                                *a += b / w.len() as f64;
-                            }
-                        }
-                        m
-                    })
-                    .collect()
-            } else {
-                rec20.frames
-            };
+            let frames20 = if mean { hold_means(&rec1.frames, 20) } else { rec20.frames };
             for (slot, frames, period_s) in [(1, frames20, 0.02), (2, rec1.frames, 0.001)] {
                 let mut policy = ReplayPolicy::new(frames, 1.0, 9);
                 let timing = PolicyTiming { period_s, latency_s: period_s };

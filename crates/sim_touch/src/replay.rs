@@ -32,6 +32,26 @@ impl TrialSink for MasterRecorder {
     fn event(&mut self, _t_s: f64, _kind: &str, _detail: &str) {}
 }
 
+/// Policy-period frames from 1 ms frames: frame k is the mean of the 1 ms frames
+/// `every·k … every·k + every − 1`, the command that reproduces their effect when frame k is
+/// held over exactly those periods (issue 14, rung 2: a 20 ms replay of these serves what a
+/// replay of the point samples `frames_1ms[every·k]` drops). The last frame averages what is
+/// left.
+pub fn hold_means(frames_1ms: &[[f64; 9]], every: usize) -> Vec<[f64; 9]> {
+    frames_1ms
+        .chunks(every.max(1))
+        .map(|w| {
+            let mut m = [0.0; 9];
+            for f in w {
+                for (a, b) in m.iter_mut().zip(f) {
+                    *a += b;
+                }
+            }
+            m.map(|v| v / w.len() as f64)
+        })
+        .collect()
+}
+
 /// A policy that ignores the state and plays back recorded master frames, optionally at a
 /// different speed (`speed` < 1 plays slower).
 #[derive(Debug, Clone)]

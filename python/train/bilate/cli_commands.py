@@ -76,6 +76,7 @@ TRAIN_FIELDS = (
     "seed",
     "device",
     "target",
+    "target_mean_s",
     "lr",
     "batch_size",
     "val_fraction",
@@ -109,6 +110,7 @@ def train_options(parser: argparse.ArgumentParser) -> None:
             "target": Option(choices=TARGETS),
             "val_fraction": Option(metavar="F"),
             "input_noise": Option(metavar="STD"),
+            "target_mean_s": Option(metavar="S"),
             "init": Option(metavar="MODEL_DIR"),
         },
     )

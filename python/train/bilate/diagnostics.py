@@ -3,7 +3,9 @@
 1. `replay_same`: each demonstration's recorded master replayed as the slave's command, on
    the same scenario and seed (same partner, same food), with the policy's timing (a frame
    every 20 ms, applied 20 ms later and held) or, with `stride_ms=1`, every 1 ms frame of
-   the master applied 1 ms later (what teleoperation itself did). It validates the pipeline:
+   the master applied 1 ms later (what teleoperation itself did), or with `hold_mean` each
+   20 ms frame the master's mean over the 20 ms it is held (the target of the `hold`
+   remedies; issue 14, rung 2). It validates the pipeline:
    what the recorded commands achieve when nothing is learned.
 2. `replay_cross`: a demonstration's master replayed on each evaluation condition and seed
    (another partner, possibly another food or geometry): what the control structure alone
@@ -28,10 +30,23 @@ from bilate.timing import STEPS_PER_PERIOD
 
 
 class MasterReplay:
-    """A 'policy' that ignores its input and returns the recorded master 20 ms ahead."""
+    """A 'policy' that ignores its input and returns the recorded master 20 ms ahead: its
+    sample at that time, or with `hold_mean` its mean over the `stride` samples from there
+    (the command held until the next frame)."""
 
-    def __init__(self, master: np.ndarray, dims: int, stride: int = STEPS_PER_PERIOD) -> None:
-        self.frames = master[::stride].copy()
+    def __init__(
+        self,
+        master: np.ndarray,
+        dims: int,
+        stride: int = STEPS_PER_PERIOD,
+        hold_mean: bool = False,
+    ) -> None:
+        if hold_mean:
+            n = -(-len(master) // stride)
+            windows = [master[k * stride : (k + 1) * stride] for k in range(n)]
+            self.frames = np.stack([w.mean(axis=0) for w in windows])
+        else:
+            self.frames = master[::stride].copy()
         if dims == 6:
             self.frames[:, 6:] = 0.0
         self.k = 0
@@ -51,14 +66,20 @@ def demo_seed(path: Path) -> tuple[str, int]:
 
 
 def _run(
-    bilate_sim, scenario: Path, seed: int, master: np.ndarray, law: str, stride_ms: int
+    bilate_sim,
+    scenario: Path,
+    seed: int,
+    master: np.ndarray,
+    law: str,
+    stride_ms: int,
+    hold_mean: bool = False,
 ) -> dict:
     dims = input_dim(law)
     return bilate_sim.run_trial(
         str(scenario),
         "autonomous",
         seed=seed,
-        policy=MasterReplay(master, dims, stride_ms),
+        policy=MasterReplay(master, dims, stride_ms, hold_mean),
         law=law,
         period_s=stride_ms * 1e-3,
         latency_s=stride_ms * 1e-3,
@@ -66,7 +87,11 @@ def _run(
 
 
 def replay_same(
-    demos: Path, collection: str, scenarios: Path, stride_ms: int = STEPS_PER_PERIOD
+    demos: Path,
+    collection: str,
+    scenarios: Path,
+    stride_ms: int = STEPS_PER_PERIOD,
+    hold_mean: bool = False,
 ) -> dict:
     """Diagnostic 1 over every demonstration of `demos`: successes per food."""
     import bilate_sim
@@ -76,13 +101,14 @@ def replay_same(
     for path in sorted(Path(demos).glob("*.mcap")):
         food, seed = demo_seed(path)
         master = read_trial(path).master
-        r = _run(bilate_sim, scenarios / f"{food}.toml", seed, master, law, stride_ms)
+        r = _run(bilate_sim, scenarios / f"{food}.toml", seed, master, law, stride_ms, hold_mean)
         per_food.setdefault(food, []).append(TrialResult.from_judge(seed, r, demo=path.name))
     rows = [ConditionResult.of(food, food, vs) for food, vs in per_food.items()]
     return {
         "collection": collection,
         "law": law,
         "stride_ms": stride_ms,
+        "hold_mean": hold_mean,
         **_rows(rows),
     }
 

@@ -224,17 +224,19 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
         )
     for collection in ("4ch", "possym"):
         demos = str(out / f"demos-{collection}")
-        for stride in (20, 1):
+        for stride, hold_mean in ((20, False), (20, True), (1, False)):
+            name = f"replay-same-{collection}-{stride}ms" + ("-mean" if hold_mean else "")
             jobs.append(
                 Job(
-                    f"replay-same-{collection}-{stride}ms",
+                    name,
                     "replay-same",
-                    str(out / "diagnostics" / f"replay-same-{collection}-{stride}ms.json"),
+                    str(out / "diagnostics" / f"{name}.json"),
                     {
                         "demos": demos,
                         "collection": collection,
                         "scenarios": sc,
                         "stride_ms": stride,
+                        "hold_mean": hold_mean,
                     },
                     after=(f"collect-{collection}",),
                 )

@@ -171,7 +171,11 @@ def run_job(job: Job) -> dict:
 
     if job.kind == "replay-same":
         r = diagnostics.replay_same(
-            Path(a["demos"]), a["collection"], Path(a["scenarios"]), stride_ms=a["stride_ms"]
+            Path(a["demos"]),
+            a["collection"],
+            Path(a["scenarios"]),
+            stride_ms=a["stride_ms"],
+            hold_mean=a.get("hold_mean", False),
         )
     elif job.kind == "replay-cross":
         conditions = [(g, Path(p)) for g, p in a["conditions"]]

@@ -98,6 +98,9 @@ def findings(results: dict) -> dict:
     if same:
         f["replay_same_4ch"] = same["total"]["rate"]
         f["pipeline_validated"] = same["total"]["rate"] >= REPLAY_VALID
+    mean = results["diagnostics"].get("replay-same-4ch-20ms-mean")
+    if mean:
+        f["replay_same_4ch_mean"] = mean["total"]["rate"]
     fast = results["diagnostics"].get("replay-same-4ch-1ms")
     if fast:
         f["replay_same_4ch_1ms"] = fast["total"]["rate"]

@@ -246,11 +246,17 @@ def _findings_text(results: dict) -> list[str]:
             f"later succeeds {_pct(f.get('replay_same_4ch_1ms'))}; a demonstration replayed "
             f"on the evaluation conditions (other partners) {_pct(f.get('replay_cross_4ch'))}."
         )
-        if not f.get("pipeline_validated"):
+        if "replay_same_4ch_mean" in f:
             out.append(
-                "  The 20 ms replay is below the ≈ 100 % that would validate the pipeline: the "
-                "world is sensitive to a 10 ms shift of the command (the hold's mean delay), "
-                "through the partner's reaction to where the spoon is (see docs/experiment.md)."
+                f"  The same masters as 20 ms frames of their mean over each hold (the target "
+                f"of the `hold` remedies) succeed {_pct(f['replay_same_4ch_mean'])}: a single "
+                f"sample held for 20 ms is not the command the demonstration applied over "
+                f"those 20 ms (docs/experiment.md, issue 14 rung 2)."
+            )
+        elif not f.get("pipeline_validated"):
+            out.append(
+                "  The 20 ms replay is below the ≈ 100 % that would validate the pipeline "
+                "(see docs/experiment.md)."
             )
     pred = results.get("figures", {}).get("prediction", {})
     for name, p in pred.items():
@@ -321,8 +327,9 @@ def _diagnostics_text(results: dict) -> list[str]:
     out.append("|---|---|---|---|---|")
     for k, v in sorted(d.items()):
         if k.startswith("replay-same"):
+            every = f"{v['stride_ms']} ms" + (" (hold mean)" if v.get("hold_mean") else "")
             out.append(
-                f"| {v['collection']} | {v['law']} | {v['stride_ms']} ms | "
+                f"| {v['collection']} | {v['law']} | {every} | "
                 f"{_total_cell(v['total'])} | {_reason_text(_reasons(v['rows']))} |"
             )
     return out
@@ -338,6 +345,8 @@ def _beyond_text(results: dict) -> list[str]:
         "Remedies for closed-loop drift, each trained like the paper's model with one change: "
         "`+residual` predicts the normalised master-minus-slave residual (DESIGN §5); `+noise` "
         "adds Gaussian noise to the normalised inputs while training; `+residual-noise` both; "
+        "`+hold` trains on the target's mean over the 20 ms the output is held for instead "
+        "of its value 20 ms ahead, `+hold-noise` with the input noise too; "
         "`+daggerR` (SM-4CH) is round R of DAgger with the simulated operator as the expert: "
         "round R - 1's model (round 0: the paper's SM-4CH) moves the slave together with the "
         "operator, whose share of the command falls round by round "

@@ -8,7 +8,7 @@ import bilate_sim
 import numpy as np
 import pytest
 
-from bilate.diagnostics import copy_prediction, open_loop_error
+from bilate.diagnostics import MasterReplay, copy_prediction, open_loop_error
 from bilate.repo import repo_root
 
 ROOT = repo_root()
@@ -23,6 +23,20 @@ def test_the_copy_predictor_extrapolates_the_slave_and_signs_its_torque_per_meth
     ss = copy_prediction("ss-4ch", slave)[0]
     np.testing.assert_array_equal(ss[6:], slave[0, 6:])
     assert copy_prediction("sm-wo-force", slave).shape == (1, 6)
+
+
+def test_a_hold_mean_replay_commands_each_period_the_masters_mean_over_it():
+    master = np.arange(45.0)[:, None].repeat(9, axis=1)  # sample k holds k everywhere
+    point = MasterReplay(master, 9, stride=20)
+    mean = MasterReplay(master, 9, stride=20, hold_mean=True)
+    slave = [0.0] * 9
+    # The first call (state at 0 ms) answers for the hold from 20 ms: sample 20, or the
+    # mean of samples 20..39; the last frame averages what is left (40..44) and repeats.
+    assert point.act(slave)[0] == 20.0 and mean.act(slave)[0] == 29.5
+    assert point.act(slave)[0] == 40.0 and mean.act(slave)[4] == 42.0
+    assert mean.act(slave)[8] == 42.0
+    six = MasterReplay(master, 6, stride=20, hold_mean=True)
+    assert six.act(slave)[6:] == [0.0, 0.0, 0.0]  # no torque command without force
 
 
 @pytest.mark.parametrize("target", ["absolute", "residual"])

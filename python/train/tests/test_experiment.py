@@ -90,6 +90,7 @@ def test_outputs_have_the_papers_shape(mini) -> None:
     assert {"paper-interp", "paper-interleaved"} <= set(results["tables"])
     assert {
         "replay-same-4ch-20ms",
+        "replay-same-4ch-20ms-mean",
         "replay-same-4ch-1ms",
         "replay-cross-4ch",
         "replay-same-possym-20ms",
@@ -97,12 +98,16 @@ def test_outputs_have_the_papers_shape(mini) -> None:
     } <= set(results["diagnostics"])
     same = results["diagnostics"]["replay-same-4ch-20ms"]
     assert same["total"]["trials"] == results["demonstrations"]["4ch"]["kept"] == 4
+    mean = results["diagnostics"]["replay-same-4ch-20ms-mean"]
+    assert mean["hold_mean"] and not same["hold_mean"]
+    assert mean["total"]["trials"] == same["total"]["trials"]
     report = (out / "report.md").read_text()
     assert (
         "| Condition | Object | SM-w/o-Force | paper | SS-4CH | paper | SM-4CH | paper |" in report
     )
     assert "| plate-high-pingpong |" in report and "0 (0/5)" in report  # the paper's numbers
     assert "Protocol discipline" in report and "Beyond the paper" in report
+    assert "| 4ch | sm-4ch | 20 ms (hold mean) |" in report
     for name in results["figures"]["files"].values():
         assert (out / "figures" / name).stat().st_size > 1000
     assert {"joint1_speed", "pushback", "totals"} <= set(results["figures"]["files"])
@@ -224,3 +229,21 @@ def test_results_of_other_code_are_not_reused(mini, tmp_path, capsys) -> None:
     code = main(["experiment", "--protocol", str(mini["protocol"]), "--out", str(out)])
     err = capsys.readouterr().err
     assert code == 2 and "other code" in err and err.count("\n") == 1
+
+
+def test_the_hold_remedies_train_on_the_mean_over_the_outputs_hold(tmp_path) -> None:
+    from dataclasses import replace
+
+    from bilate.experiment_plan import plan
+    from bilate.repo import repo_root
+
+    quick = load_protocol("quick")
+    p = replace(quick, train=replace(quick.train, remedies=("noise", "hold-noise")))
+    specs = {s.name: s for s in model_specs(p)}
+    assert specs["sm-4ch+hold-noise"].target_mean_s == 0.02  # one 20 ms model period
+    assert specs["sm-4ch+hold-noise"].input_noise == specs["sm-4ch+noise"].input_noise > 0
+    assert specs["sm-4ch+noise"].target_mean_s == 0.0 and specs["sm-4ch"].target_mean_s == 0.0
+    assert {"ss-4ch+hold-noise", "sm-wo-force+hold-noise"} <= set(specs)  # all three methods
+    jobs = {j.name: j for j in plan(p, tmp_path, repo_root() / "scenarios")}
+    assert jobs["train-sm-wo-force+hold-noise"].args["target_mean_s"] == 0.02
+    assert jobs["train-sm-4ch"].args["target_mean_s"] == 0.0
