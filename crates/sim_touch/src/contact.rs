@@ -215,14 +215,14 @@ mod tests {
         let h_surface = 0.070 - (0.070f64.powi(2) - rho * rho).sqrt();
         let c = bowl.contact(rho, h_surface + r * 0.999, r).unwrap();
         assert!(c.n_rho < 0.0, "the dish pushes inwards");
-        let slope = (-c.n_rho).atan2(c.n_h);
-        let expected = (rho / 0.070f64).asin();
+        let slope = math::atan2(-c.n_rho, c.n_h);
+        let expected = math::atan2(rho, (0.070f64.powi(2) - rho * rho).sqrt()); // asin(ρ / R)
         assert!((slope - expected).abs() < 0.03, "normal tilted {slope} rad, dish {expected} rad");
         let centre = bowl.contact(0.0, r * 0.999, r).unwrap();
         assert!(centre.n_h > 0.9995, "level at the centre: n_h {}", centre.n_h);
         let (lip_rho, lip_h) = bowl.last();
         let bottom_h = 0.070 - (0.070f64.powi(2) - 0.016f64.powi(2)).sqrt();
-        assert!(lip_rho == 0.030 && (lip_h - bottom_h - 0.014 * 0.23f64.tan()).abs() < 1e-12);
+        assert!(lip_rho == 0.030 && (lip_h - bottom_h - 0.014 * math::tan(0.23)).abs() < 1e-12);
     }
 
     #[test]
