@@ -57,7 +57,8 @@ def collect_results(out: Path, protocol, record: dict, specs, summaries: dict) -
     for path in sorted((out / "diagnostics").glob("replay-*.json")):
         d = _load(path)
         diag[path.stem] = {k: d[k] for k in ("collection", "law", "stride_ms", "total")} | {
-            "rows": _compact([ConditionResult.from_json(r) for r in d["rows"]])
+            "hold_mean": d.get("hold_mean", False),
+            "rows": _compact([ConditionResult.from_json(r) for r in d["rows"]]),
         }
     models = {}
     for spec in specs:
