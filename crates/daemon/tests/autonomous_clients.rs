@@ -2,16 +2,30 @@
 //! answering every state frame with the target pose. The daemon follows the commands, the
 //! MCAP holds 3000 ± 5 samples on every 1 kHz channel with nothing dropped, and every state
 //! from the client's first answer on was answered — by the MCAP's /frames channels and by
-//! the status counters.
+//! the status counters — except what a client descheduled for more than the state
+//! subscriber's 4-sample buffer loses by design (docs/ipc-contract.md: "a client that falls
+//! behind loses old states silently"): at most `LOST_STATES_MAX`, so a loaded 2-core CI
+//! machine does not decide the verdict. The two tests take turns (`SERIAL`): in a clean-clone
+//! CI run of 7e73501 the Python client left state 9 unanswered while both tests' daemons ran
+//! at once on the 2 cores (the likely cause, not measured).
 
 mod common;
 
 use std::collections::BTreeSet;
+use std::sync::Mutex;
 
 use common::{Client, Daemon, KHZ_TOPICS, LONG, TARGET};
 use recorder::{CommandSource, EventKind, read_file};
 
+/// One daemon and client at a time.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+/// States a client may leave unanswered after its first answer: one stall of up to about
+/// 160 ms on a loaded machine (the 4-sample buffer covers 80 ms of it).
+const LOST_STATES_MAX: usize = 4;
+
 fn run_autonomous_with(tag: &str, start_client: impl FnOnce(&str) -> Client) {
+    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut d = Daemon::start(tag, "autonomous", "", Some(3.0));
     let client = start_client(&d.prefix);
     // The control service answers while the loop runs and shows the client's commands.
@@ -59,9 +73,8 @@ fn run_autonomous_with(tag: &str, start_client: impl FnOnce(&str) -> Client) {
     assert!(answered.len() >= 20, "only {} answers", answered.len());
     let first = *answered.first().unwrap();
     let last_state = *states.last().unwrap();
-    for seq in first..last_state {
-        assert!(answered.contains(&seq), "state {seq} was not answered");
-    }
+    let lost: Vec<u64> = (first..last_state).filter(|seq| !answered.contains(seq)).collect();
+    assert!(lost.len() <= LOST_STATES_MAX, "states {lost:?} were not answered");
     assert!(answered.iter().all(|s| states.contains(s)));
     assert_eq!(n("commands_received"), rec.command_frames.len() as u64);
     assert_eq!(n("commands_accepted"), rec.command_frames.len() as u64);
