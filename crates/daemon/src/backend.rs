@@ -13,14 +13,16 @@ use recorder::WorldSample;
 use crate::config::{BackendConfig, BackendKind, EnvironmentKind, OperatorConfig, SimConfig};
 
 /// What the loop drives. Every method is called on the loop thread once per period and must
-/// not block, sleep or allocate (except `world`, called only when recording the world).
+/// not block, sleep or allocate.
 pub trait DeviceBackend: Send {
     /// Measured angles (θm, θs) [rad], as the encoders report them.
     fn measure(&mut self) -> (Vector3<f64>, Vector3<f64>);
     /// Applies the torque references for one period `period_s` [N m, s].
     fn apply(&mut self, tau_m: &Vector3<f64>, tau_s: &Vector3<f64>, period_s: f64);
-    /// The world to record at `t_ns`, if this backend has one (bodies, contacts).
-    fn world(&mut self, t_ns: u64) -> Option<WorldSample>;
+    /// Writes the world to record at `t_ns` into `out` (an emptied buffer with room, recycled
+    /// by the recorder) and returns `true`, if this backend has one (bodies, contacts); called
+    /// only when recording the world.
+    fn world(&mut self, t_ns: u64, out: &mut WorldSample) -> bool;
     /// The controller's mode changed (a simulated operator lets go outside teleoperation).
     fn set_mode(&mut self, _mode: Mode) {}
     /// Short name for logs and metadata (`sim/free-space`).
@@ -43,9 +45,9 @@ pub trait Environment: Send {
     ) -> (Vector3<f64>, Vector3<f64>);
     /// Called once per control period after the sub-steps (world bookkeeping).
     fn end_period(&mut self, _t_s: f64, _master: &PlantState, _slave: &PlantState) {}
-    /// The world state to record, if any.
-    fn world(&self, _t_ns: u64) -> Option<WorldSample> {
-        None
+    /// Writes the world state to record into `out` and returns `true`, if there is one.
+    fn world(&self, _t_ns: u64, _out: &mut WorldSample) -> bool {
+        false
     }
     /// The controller's mode changed, at simulated time `t_s`, devices as given.
     fn set_mode(&mut self, _mode: Mode, _t_s: f64, _master: &PlantState) {}
@@ -131,8 +133,8 @@ impl<E: Environment> DeviceBackend for SimBackend<E> {
         self.env.end_period(self.t_s, &self.m, &self.s);
     }
 
-    fn world(&mut self, t_ns: u64) -> Option<WorldSample> {
-        self.env.world(t_ns)
+    fn world(&mut self, t_ns: u64, out: &mut WorldSample) -> bool {
+        self.env.world(t_ns, out)
     }
 
     fn set_mode(&mut self, mode: Mode) {

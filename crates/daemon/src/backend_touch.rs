@@ -48,8 +48,9 @@ impl DeviceBackend for SimTouchBackend {
         self.scene.humans_act(period_s);
     }
 
-    fn world(&mut self, t_ns: u64) -> Option<WorldSample> {
-        Some(sim_touch::record::world_sample(&self.scene.world, &self.contacts, t_ns))
+    fn world(&mut self, t_ns: u64, out: &mut WorldSample) -> bool {
+        sim_touch::record::fill_world_sample(out, &self.scene.world, &self.contacts, t_ns);
+        true
     }
 
     fn set_mode(&mut self, mode: Mode) {

@@ -25,7 +25,9 @@ use bilateral::{
 };
 use dynamics::Estimates;
 use ipc::{LoopStatus, PolicyIo};
-use recorder::{CommandFrameRecord, EventKind, EventRecord, Record, RecordSink, StateFrameRecord};
+use recorder::{
+    CommandFrameRecord, EventKind, EventRecord, Record, RecordSink, StateFrameRecord, WorldSample,
+};
 
 use crate::backend::DeviceBackend;
 use crate::clock::Clock;
@@ -100,6 +102,9 @@ pub struct RtLoop {
     mailbox: Option<Mailbox>,
     events: EventPool,
     sink: Option<RecordSink>,
+    /// A recycled world buffer taken from the sink and not yet filled (kept, not freed, when
+    /// the backend has no world).
+    world_buffer: Option<WorldSample>,
     shared: Arc<LoopShared>,
     selected: ModeName,
     method: Method,
@@ -145,6 +150,7 @@ impl RtLoop {
             mailbox,
             events,
             sink,
+            world_buffer: None,
             shared,
             selected: settings.mode,
             method: settings.method,
@@ -243,10 +249,28 @@ impl RtLoop {
             self.publish_state(t_ns);
         }
         let w = self.settings.world_every_n;
-        if w > 0 && self.k % w == 0 && self.sink.is_some() {
-            if let Some(world) = self.backend.world(t_ns) {
-                self.push(Record::World(world));
-            }
+        if w > 0 && self.k % w == 0 {
+            self.record_world(t_ns);
+        }
+    }
+
+    /// Records the backend's world into a buffer the recorder recycled: no allocation. With
+    /// every buffer in flight (the writer a whole queue behind) the sample is dropped and
+    /// counted like a record the full queue refused.
+    fn record_world(&mut self, t_ns: u64) {
+        let Some(sink) = &mut self.sink else { return };
+        let Some(mut world) = self.world_buffer.take().or_else(|| sink.spare_world()) else {
+            sink.count_dropped();
+            return;
+        };
+        if !self.backend.world(t_ns, &mut world) {
+            self.world_buffer = Some(world);
+            return;
+        }
+        // A refused sample (queue full, counted) keeps its buffer here instead of freeing it.
+        if let Err(Record::World(mut refused)) = sink.try_push_or_return(Record::World(world)) {
+            refused.clear();
+            self.world_buffer = Some(refused);
         }
     }
 

@@ -2,7 +2,8 @@
 //! loop's thread, sees zero allocations over 2000 iterations of autonomous control with
 //! recording, state frames, commands and events — once with a scripted policy, once with
 //! the daemon's iceoryx2 I/O (`ThreadedPolicyIo`: the ports on their own thread, because
-//! iceoryx2 0.10 allocates on every publish) and a client thread answering over it.
+//! iceoryx2 0.10 allocates on every publish) and a client thread answering over it; and once
+//! with the simulated serving world as the backend, its `/world` recorded every period.
 
 #[path = "common/rig.rs"]
 mod rig;
@@ -15,10 +16,10 @@ use std::time::Duration;
 
 use bilateral::CommandFrame;
 use daemon::clock::MonotonicClock;
-use daemon::config::{IpcConfig, ModeName};
+use daemon::config::{BackendKind, IpcConfig, ModeName};
 use daemon::io_thread::{IoThreadConfig, ThreadedPolicyIo};
 use ipc::PolicyClient;
-use recorder::{Recorder, RecorderConfig, RunMetadata};
+use recorder::{Recorder, RecorderConfig, RunMetadata, read_file};
 
 struct Counting;
 
@@ -121,4 +122,41 @@ fn steady_state_iterations_allocate_nothing_over_iceoryx2() {
     assert!(answered.load(Ordering::Relaxed) >= 50, "the client answered over iceoryx2");
     assert!(out.status.commands_accepted >= 50, "{:?}", out.status);
     assert_eq!(allocations, 0, "the loop allocated with the iceoryx2 I/O");
+}
+
+/// The serving world (`backend.kind = "sim-touch"`) recorded every period: each `/world`
+/// sample is written into a buffer the recorder handed back (`RecordSink::spare_world`), so
+/// the loop allocates nothing, and the file holds one world sample per period.
+#[test]
+fn steady_state_iterations_allocate_nothing_while_recording_the_serving_world() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("world.mcap");
+    let (recorder, sink) =
+        Recorder::start(&path, RecorderConfig::default(), RunMetadata::default()).unwrap();
+    let scenario =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/salad1.toml");
+    let mut r = rig::rig_with_backend(
+        ModeName::Autonomous,
+        [0.2, 0.7, 0.4],
+        Some(sink),
+        None,
+        None,
+        |c| {
+            c.backend.kind = BackendKind::SimTouch;
+            c.backend.sim_touch.scenario = scenario;
+        },
+        |b| b,
+    );
+    let stop = AtomicBool::new(false);
+    r.rt.run(&mut r.clock, &stop, Some(200));
+    let (_, allocations) = counted(|| r.rt.run(&mut r.clock, &stop, Some(2000)));
+    assert_eq!(allocations, 0, "the loop allocated while recording the world");
+    drop(r);
+    let report = recorder.finish().unwrap();
+    assert_eq!(report.dropped_records, 0);
+    let rec = read_file(&path).unwrap();
+    assert_eq!(rec.world.len(), 2200, "one world sample per period");
+    assert_eq!(rec.world[0].bodies.len(), 3, "food, fork, spoon");
+    assert_eq!(rec.world[0].contacts.len(), 6);
 }

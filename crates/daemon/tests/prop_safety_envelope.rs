@@ -241,8 +241,8 @@ impl DeviceBackend for Probe {
         }
         self.inner.apply(tau_m, tau_s, period_s);
     }
-    fn world(&mut self, t_ns: u64) -> Option<recorder::WorldSample> {
-        self.inner.world(t_ns)
+    fn world(&mut self, t_ns: u64, out: &mut recorder::WorldSample) -> bool {
+        self.inner.world(t_ns, out)
     }
     fn set_mode(&mut self, mode: bilateral::Mode) {
         self.inner.set_mode(mode)

@@ -9,6 +9,12 @@
 //! drops after each pass over the ring and writes an [`EventKind::QueueOverflow`] event, so
 //! drops are visible in the file, never silent.
 //!
+//! World samples own two `Vec`s. So that producing them allocates nothing either, the writer
+//! hands every written [`WorldSample`] back, emptied, through a second ring
+//! ([`RecordSink::spare_world`]); [`Recorder::start`] fills that ring with
+//! [`SPARE_WORLDS_PER_QUEUE_RECORD`] × the queue's capacity buffers up front, on the caller's
+//! thread.
+//!
 //! A write error on the writer thread (e.g. ENOSPC) stops writing: the thread salvages the file
 //! (everything completed before the error stays readable), sets [`WriterStatus::Failed`], and
 //! from then on every push returns `false` at once (nothing waits on a dead writer). Records
@@ -26,10 +32,21 @@ use thiserror::Error;
 use crate::config::{RecorderConfig, RunMetadata};
 use crate::output::{Opener, file_opener};
 use crate::sink::{FinishError, McapSink, OpenError, Summary, WriteError};
-use crate::types::{EventKind, EventRecord, Record};
+use crate::types::{EventKind, EventRecord, Record, WorldSample};
 
 /// How long [`RecordSink::push_blocking`] sleeps between tries while the ring is full.
 pub const FULL_QUEUE_SLEEP: Duration = Duration::from_micros(100);
+
+/// Spare world buffers made when the recorder starts, per record of queue capacity: a loop
+/// pushes about five records per period, one of them a world sample, so a quarter covers every
+/// world sample the queue can hold. The writer returns each buffer after writing it, so the
+/// producer runs out only if more worlds are in flight than the queue could ever hold.
+pub const SPARE_WORLDS_PER_QUEUE_RECORD: f64 = 0.25;
+
+/// Room for bodies and contacts in each spare world buffer made up front (the serving world
+/// has 3 bodies and 6 contacts; a buffer grows once if a world has more and keeps it).
+const SPARE_WORLD_BODIES: usize = 4;
+const SPARE_WORLD_CONTACTS: usize = 8;
 
 /// State of the writer thread, readable from the producer side.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -110,11 +127,27 @@ impl Shared {
 /// The producer handle: give it to the real-time loop. `Send`, not `Sync` (single producer).
 pub struct RecordSink {
     producer: Producer<Record>,
+    spare_worlds: Consumer<WorldSample>,
     shared: Arc<Shared>,
     dropped: Arc<AtomicU64>,
 }
 
 impl RecordSink {
+    /// An empty world buffer to fill and push as [`Record::World`]: one the writer has
+    /// written and handed back, so it already has room and filling it allocates nothing. `None`
+    /// only when every buffer is in flight (the writer is more than a queue behind).
+    #[inline]
+    pub fn spare_world(&mut self) -> Option<WorldSample> {
+        self.spare_worlds.pop().ok()
+    }
+
+    /// Like [`spare_world`](Self::spare_world), allocating a new buffer when none is spare
+    /// (lock-step simulation, where allocating is allowed and losing a sample is not).
+    pub fn spare_world_or_new(&mut self) -> WorldSample {
+        self.spare_world()
+            .unwrap_or_else(|| WorldSample::with_capacity(SPARE_WORLD_BODIES, SPARE_WORLD_CONTACTS))
+    }
+
     /// Enqueues `record` if there is room and the writer is running; otherwise drops it,
     /// counts it and returns `false`. Never blocks, never allocates, no system call.
     #[inline]
@@ -175,6 +208,12 @@ impl RecordSink {
         self.dropped.load(Ordering::Relaxed)
     }
 
+    /// Counts a record the producer dropped before pushing it (e.g. a world sample with no
+    /// spare buffer), so the writer reports it like one the full queue refused.
+    pub fn count_dropped(&mut self) {
+        self.dropped.fetch_add(1, Ordering::Relaxed);
+    }
+
     /// A shared handle on the drop counter (e.g. for a stats thread).
     pub fn dropped_counter(&self) -> Arc<AtomicU64> {
         Arc::clone(&self.dropped)
@@ -231,6 +270,14 @@ impl Recorder {
         let capacity = sink.config().queue_capacity;
         let idle = Duration::from_micros(sink.config().idle_sleep_us.max(1));
         let (producer, consumer) = RingBuffer::new(capacity);
+        let (mut spares, spare_worlds) = RingBuffer::new(capacity);
+        let prefill = (capacity as f64 * SPARE_WORLDS_PER_QUEUE_RECORD).ceil() as usize;
+        for _ in 0..prefill.min(capacity) {
+            let buffer = WorldSample::with_capacity(SPARE_WORLD_BODIES, SPARE_WORLD_CONTACTS);
+            if spares.push(buffer).is_err() {
+                break;
+            }
+        }
         let shared = Arc::new(Shared {
             status: AtomicU8::new(WriterStatus::Running as u8),
             stop: AtomicBool::new(false),
@@ -239,6 +286,7 @@ impl Recorder {
         let worker = Worker {
             sink,
             consumer,
+            spares,
             shared: Arc::clone(&shared),
             dropped: Arc::clone(&dropped),
             idle,
@@ -253,7 +301,7 @@ impl Recorder {
                 shared: Arc::clone(&shared),
                 dropped: Arc::clone(&dropped),
             },
-            RecordSink { producer, shared, dropped },
+            RecordSink { producer, spare_worlds, shared, dropped },
         ))
     }
 
@@ -293,6 +341,8 @@ impl Drop for Recorder {
 struct Worker {
     sink: McapSink,
     consumer: Consumer<Record>,
+    /// Written world buffers go back to the producer here (dropped here if it is full).
+    spares: Producer<WorldSample>,
     shared: Arc<Shared>,
     dropped: Arc<AtomicU64>,
     idle: Duration,
@@ -313,6 +363,10 @@ impl Worker {
                 if let Err(e) = self.sink.write(&record) {
                     failure = Some(e.into());
                     break 'outer;
+                }
+                if let Record::World(mut world) = record {
+                    world.clear();
+                    let _ = self.spares.push(world);
                 }
             }
             let dropped = self.dropped.load(Ordering::Relaxed);

@@ -141,6 +141,21 @@ pub struct WorldSample {
     pub contacts: Vec<ContactForce>,
 }
 
+impl WorldSample {
+    /// An empty sample with room for `bodies` poses and `contacts` contacts.
+    pub fn with_capacity(bodies: usize, contacts: usize) -> Self {
+        Self { t_ns: 0, bodies: Vec::with_capacity(bodies), contacts: Vec::with_capacity(contacts) }
+    }
+
+    /// Empties the sample, keeping its capacity (a recycled buffer, see
+    /// [`RecordSink::spare_world`](crate::RecordSink::spare_world)).
+    pub fn clear(&mut self) {
+        self.t_ns = 0;
+        self.bodies.clear();
+        self.contacts.clear();
+    }
+}
+
 /// What an [`EventRecord`] reports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum EventKind {

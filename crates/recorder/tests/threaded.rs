@@ -177,3 +177,52 @@ fn sink_failure_is_sticky_and_typed() {
     }
     assert!(read_file_tolerant(&path).unwrap().total_messages() > 0);
 }
+
+/// World buffers go round: the recorder starts with a quarter of its queue capacity of spare
+/// world buffers, every world the writer has written comes back emptied with its capacity,
+/// and a producer that takes its buffers from there never runs short; the file holds every
+/// world as pushed.
+#[test]
+fn written_world_buffers_come_back_to_the_producer() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("worlds.mcap");
+    let worlds: Vec<_> = Trial::records(TrialSpec::default())
+        .into_iter()
+        .filter_map(|r| match r {
+            Record::World(w) => Some(w),
+            _ => None,
+        })
+        .collect();
+    assert!(worlds.len() > 100, "the synthetic trial records its world");
+    let config = RecorderConfig { queue_capacity: 64, ..Default::default() };
+    let (recorder, mut sink) = Recorder::start(&path, config, metadata()).unwrap();
+    let mut spares = Vec::new();
+    while let Some(w) = sink.spare_world() {
+        assert!(w.bodies.is_empty() && w.contacts.is_empty(), "a spare is empty");
+        spares.push(w);
+    }
+    assert_eq!(spares.len(), 16, "a quarter of the queue's 64 records");
+    assert!(worlds.len() > spares.len(), "more worlds than spares: buffers must come back");
+    let mut pushed = Vec::new();
+    for w in &worlds {
+        // Waits for the writer to hand a buffer back instead of allocating one.
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+        let mut buffer = loop {
+            if let Some(b) = spares.pop().or_else(|| sink.spare_world()) {
+                break b;
+            }
+            assert!(std::time::Instant::now() < deadline, "no written world came back");
+            std::thread::sleep(std::time::Duration::from_micros(100));
+        };
+        assert!(buffer.bodies.is_empty() && buffer.contacts.is_empty(), "it came back emptied");
+        buffer.t_ns = w.t_ns;
+        buffer.bodies.extend(w.bodies.iter().cloned());
+        buffer.contacts.extend(w.contacts.iter().cloned());
+        pushed.push(Record::World(buffer.clone()));
+        assert!(sink.push_blocking(Record::World(buffer)));
+    }
+    let report = recorder.finish().unwrap();
+    assert!(report.failure.is_none(), "{:?}", report.failure);
+    assert_eq!(report.dropped_records, 0);
+    assert_same_content(&read_file(&path).unwrap(), &per_channel(&pushed));
+}

@@ -60,40 +60,44 @@ fn event_kind(kind: &str) -> EventKind {
 /// The `/world` record of a world and the contact forces of its last period: food, fork
 /// and spoon poses, the food's contacts and the spoon–plate force (rounded, see above).
 pub fn world_sample(w: &World, c: &Contacts, t_ns: u64) -> WorldSample {
+    let mut out = WorldSample::with_capacity(3, 6);
+    fill_world_sample(&mut out, w, c, t_ns);
+    out
+}
+
+/// [`world_sample`] written into `out` (emptied first): with a buffer that has room for 3
+/// bodies and 6 contacts, as a recycled one has ([`recorder::RecordSink::spare_world`]), it
+/// allocates nothing.
+pub fn fill_world_sample(out: &mut WorldSample, w: &World, c: &Contacts, t_ns: u64) {
     let (spoon, _) = w.spoon();
     let contact = |a: &'static str, b: &'static str, f: f64| ContactForce {
         a: a.into(),
         b: b.into(),
         normal_force_n: force(f),
     };
-    WorldSample {
-        t_ns,
-        bodies: vec![
-            BodyPose {
-                name: "food".into(),
-                p: rounded(&w.food.p, POSITION_STEPS_PER_M),
-                v: rounded(&w.food.v, VELOCITY_STEPS_PER_M_S),
-            },
-            BodyPose {
-                name: "fork".into(),
-                p: rounded(&w.fork.p, POSITION_STEPS_PER_M),
-                v: rounded(&w.fork.v, VELOCITY_STEPS_PER_M_S),
-            },
-            BodyPose {
-                name: "spoon".into(),
-                p: rounded(&spoon, POSITION_STEPS_PER_M),
-                v: [0.0; 3],
-            },
-        ],
-        contacts: vec![
-            contact("food", "spoon", c.food_spoon_n),
-            contact("food", "fork", c.food_fork_n),
-            contact("food", "plate_a", c.food_plate_a_n),
-            contact("food", "plate_b", c.food_plate_b_n),
-            contact("food", "table", c.food_table_n),
-            contact("spoon", "plate", c.spoon_plate_n),
-        ],
-    }
+    out.clear();
+    out.t_ns = t_ns;
+    out.bodies.extend([
+        BodyPose {
+            name: "food".into(),
+            p: rounded(&w.food.p, POSITION_STEPS_PER_M),
+            v: rounded(&w.food.v, VELOCITY_STEPS_PER_M_S),
+        },
+        BodyPose {
+            name: "fork".into(),
+            p: rounded(&w.fork.p, POSITION_STEPS_PER_M),
+            v: rounded(&w.fork.v, VELOCITY_STEPS_PER_M_S),
+        },
+        BodyPose { name: "spoon".into(), p: rounded(&spoon, POSITION_STEPS_PER_M), v: [0.0; 3] },
+    ]);
+    out.contacts.extend([
+        contact("food", "spoon", c.food_spoon_n),
+        contact("food", "fork", c.food_fork_n),
+        contact("food", "plate_a", c.food_plate_a_n),
+        contact("food", "plate_b", c.food_plate_b_n),
+        contact("food", "table", c.food_table_n),
+        contact("spoon", "plate", c.spoon_plate_n),
+    ]);
 }
 
 /// Queue capacity of a lock-step trial's recorder [records]: about 0.7 s of samples at 6
@@ -160,7 +164,9 @@ impl TrialSink for McapTrialSink {
         self.push(Record::Device(master));
         self.push(Record::Device(slave));
         self.push(Record::Command(CommandSample::from_applied(t_ns, &st.applied)));
-        self.push(Record::World(world_sample(s.world, &s.report.contacts, t_ns)));
+        let mut world = self.sink.spare_world_or_new();
+        fill_world_sample(&mut world, s.world, &s.report.contacts, t_ns);
+        self.push(Record::World(world));
         if let Some(f) = s.state_frame {
             self.push(Record::StateFrame(f.into()));
         }
