@@ -146,20 +146,32 @@ fn plain(prefix: &str) -> Vec<u64> {
 fn bilate(prefix: &str, role: &str, io: &mut dyn PolicyIo) -> Vec<u64> {
     let mut child = spawn_echo(role, prefix);
     let io = std::cell::RefCell::new(io);
+    // The longest single port call, the echo's connection included (it connects during the
+    // first round trips): what one loop period would pay with the ports on the loop thread.
+    let longest_ns = std::cell::Cell::new(0u64);
+    let timed = |f: &mut dyn FnMut() -> bool| {
+        let t = Instant::now();
+        let r = f();
+        longest_ns.set(longest_ns.get().max(t.elapsed().as_nanos() as u64));
+        r
+    };
     let out = round_trips(
         |i| {
-            io.borrow_mut().publish_state(&StateFrame {
-                seq: i,
-                time_ns: i,
-                ..StateFrame::default()
+            timed(&mut || {
+                io.borrow_mut().publish_state(&StateFrame {
+                    seq: i,
+                    time_ns: i,
+                    ..StateFrame::default()
+                })
             });
         },
-        |i| io.borrow_mut().receive_command().is_some_and(|c| c.seq == i),
+        |i| timed(&mut || io.borrow_mut().receive_command().is_some_and(|c| c.seq == i)),
     );
     io.borrow_mut().publish_state(&StateFrame { seq: u64::MAX, ..StateFrame::default() });
     std::thread::sleep(Duration::from_millis(50));
     let _ = child.kill();
     let _ = child.wait();
+    println!("  longest single publish or receive call: {:.1} us", longest_ns.get() as f64 / 1e3);
     out
 }
 

@@ -136,9 +136,13 @@ pub struct IpcConfig {
     /// included until swept.
     pub max_clients: usize,
     /// Run the iceoryx2 ports on an I/O thread (the loop meets it through wait-free rings)
-    /// instead of the loop thread: iceoryx2 0.10 allocates on every publish. The thread is
-    /// woken at once by each state the loop queues and by each command a client notifies
-    /// (the `command` event); under a SCHED_FIFO loop it runs one priority below it.
+    /// instead of on the loop thread (default false). On the loop thread the ports are
+    /// `ipc::LoopService` ports, which allocate nothing once warm, and a round trip costs what
+    /// plain iceoryx2 costs; but when a client connects, the loop's next publish opens its
+    /// connection (shared-memory syscalls, ~0.3 ms once). The I/O thread keeps every iceoryx2
+    /// call off the loop, at two thread wake-ups per round trip (≈ 20× plain iceoryx2's p50):
+    /// it is woken at once by each state the loop queues and by each command a client
+    /// notifies (the `command` event); under a SCHED_FIFO loop it runs one priority below it.
     pub io_thread: bool,
     /// Longest the I/O thread sleeps without being woken [µs]: how late a command from a
     /// client that does not notify the `command` event reaches the loop.
@@ -163,7 +167,7 @@ impl Default for IpcConfig {
             policy_period_s: 0.020,
             command_buffer: 4,
             max_clients: 8,
-            io_thread: true,
+            io_thread: false,
             io_poll_us: 100,
         }
     }

@@ -8,8 +8,10 @@
 //! construction — it takes at most `ipc.command_buffer + 2` = 6 frames per period — and its
 //! p99 stays under a quarter of the period; with SCHED_FIFO fewer than 10 % of the periods
 //! overrun (generous bounds, stated below; the figures are printed, speed is benchmarked
-//! elsewhere); the excess is dropped and counted (`commands_overflowed` > 0; what iceoryx2
-//! overwrote in its 4-deep subscriber buffer is sent − received − overflowed, printed);
+//! elsewhere); the excess is dropped: with the ports on the I/O thread counted at the ring
+//! to the loop (`commands_overflowed` > 0), with them on the loop thread (the default)
+//! overwritten in iceoryx2's 4-deep subscriber buffer before the daemon sees it (sent −
+//! received − overflowed, printed);
 //! no flooded frame is applied unless valid, and the valid ones still drive the slave.
 
 mod common;
@@ -26,11 +28,27 @@ use recorder::{CommandSource, read_file};
 const FLOOD_PERIOD: Duration = Duration::from_micros(10);
 const ITERATIONS: u64 = 4000;
 
+/// The ports on the I/O thread (`ipc.io_thread = true`): the excess beyond the ring to the
+/// loop is dropped there and counted (`commands_overflowed`).
 #[test]
 fn a_100_khz_command_flood_is_dropped_and_counted_and_the_loop_keeps_time() {
+    flood(true);
+}
+
+/// The ports on the loop thread (the default): the loop takes at most 6 frames a period from
+/// the 4-deep subscriber buffer and iceoryx2's safe overflow overwrites the rest before the
+/// daemon sees them (not counted: the daemon never received them); the schedule, the
+/// recording and the bounds on work and overruns are the same.
+#[test]
+fn a_100_khz_command_flood_on_the_loop_threads_ports_leaves_the_loop_on_time() {
+    flood(false);
+}
+
+fn flood(io_thread: bool) {
     // The loop as deployed: SCHED_FIFO (falls back with a warning where not permitted).
-    let rt = "[rt]\nsched_fifo = true\nlock_memory = false\n";
-    let mut d = Daemon::start("flood", "autonomous", rt, Some(ITERATIONS as f64 / 1000.0));
+    let rt = format!("ipc.io_thread = {io_thread}\n[rt]\nsched_fifo = true\nlock_memory = false\n");
+    let tag = if io_thread { "flood-io" } else { "flood-loop" };
+    let mut d = Daemon::start(tag, "autonomous", &rt, Some(ITERATIONS as f64 / 1000.0));
     let stop = Arc::new(AtomicBool::new(false));
     let sent = Arc::new(AtomicU64::new(0));
     let (flood_stop, flood_sent, prefix) = (Arc::clone(&stop), Arc::clone(&sent), d.prefix.clone());
@@ -104,7 +122,12 @@ fn a_100_khz_command_flood_is_dropped_and_counted_and_the_loop_keeps_time() {
     }
     // Bounded work: at most 6 frames taken per period; the rest dropped and counted.
     assert!(n("commands_received") <= 6 * ITERATIONS);
-    assert!(n("commands_overflowed") > 0, "the excess is counted");
+    if io_thread {
+        assert!(n("commands_overflowed") > 0, "the excess is counted");
+    } else {
+        assert_eq!(n("commands_overflowed"), 0, "no ring between ports and loop");
+        assert!(n("commands_received") < sent / 2, "iceoryx2 overwrote the excess");
+    }
     assert!(n("commands_received") + n("commands_overflowed") <= sent);
     // Timing. What the flood can change through the daemon is the loop's work per period:
     // bounded by construction (6 frames), measured p99 ≈ 30 µs under the flood against

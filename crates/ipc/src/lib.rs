@@ -18,6 +18,7 @@
 
 pub mod control;
 mod control_port;
+pub mod loop_service;
 mod names;
 mod node;
 mod policy_client;
@@ -32,7 +33,8 @@ pub use control::{
 pub use control_port::{
     ControlClient, ControlClientError, ControlRequestError, ControlServer, ControlServerError,
 };
+pub use loop_service::LoopService;
 pub use names::{BadServiceName, DEFAULT_PREFIX, ServiceNames};
-pub use node::{NodeError, SweepReport, node, sweep_dead_nodes};
+pub use node::{NodeError, SweepReport, node, node_of, sweep_dead_nodes};
 pub use policy_client::{PolicyClient, PolicyClientError};
 pub use policy_io::{IceoryxPolicyIo, NullIo, PolicyIo, PolicyIoOpenError, PolicyServices};

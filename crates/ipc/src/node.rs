@@ -27,6 +27,11 @@ pub enum NodeError {
 /// An iceoryx2 node with signal handling disabled. iceoryx2's own log goes to stderr at
 /// `Error` level unless `IOX2_LOG_LEVEL` says otherwise.
 pub fn node(name: &str) -> Result<Node<ipc::Service>, NodeError> {
+    node_of::<ipc::Service>(name)
+}
+
+/// [`node`] for another service type (the daemon's ports use [`crate::LoopService`]).
+pub fn node_of<S: iceoryx2::service::Service>(name: &str) -> Result<Node<S>, NodeError> {
     static LOG_LEVEL: std::sync::Once = std::sync::Once::new();
     LOG_LEVEL.call_once(|| set_log_level_from_env_or(LogLevel::Error));
     let node_name =
@@ -34,7 +39,7 @@ pub fn node(name: &str) -> Result<Node<ipc::Service>, NodeError> {
     NodeBuilder::new()
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
+        .create::<S>()
         .map_err(NodeError::Create)
 }
 

@@ -8,13 +8,14 @@ use iceoryx2::node::Node;
 use iceoryx2::port::listener::{Listener, ListenerCreateError};
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
-use iceoryx2::prelude::{FileDescriptorBased, ipc};
+use iceoryx2::prelude::FileDescriptorBased;
 use iceoryx2::service::builder::event::EventOpenOrCreateError;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
 use thiserror::Error;
 
+use crate::loop_service::LoopService;
 use crate::names::{BadServiceName, ServiceNames, service_name};
-use crate::node::{NodeError, node};
+use crate::node::{NodeError, node_of};
 
 /// The loop's side of the policy services, non-blocking.
 pub trait PolicyIo {
@@ -106,13 +107,15 @@ pub enum PolicyIoOpenError {
     },
 }
 
-/// The daemon's `state` publisher, `command` subscriber and `command` event listener.
+/// The daemon's `state` publisher, `command` subscriber and `command` event listener, on
+/// [`LoopService`] (`ipc::Service` whose per-sample shared state reuses its block: publishing
+/// and receiving allocate nothing once warm; clients use `ipc::Service` as before).
 pub struct IceoryxPolicyIo {
-    publisher: Publisher<ipc::Service, StateFrame, ()>,
-    subscriber: Subscriber<ipc::Service, CommandFrame, ()>,
-    command_events: Listener<ipc::Service>,
+    publisher: Publisher<LoopService, StateFrame, ()>,
+    subscriber: Subscriber<LoopService, CommandFrame, ()>,
+    command_events: Listener<LoopService>,
     // Last: the ports must drop before their node.
-    _node: Node<ipc::Service>,
+    _node: Node<LoopService>,
 }
 
 impl IceoryxPolicyIo {
@@ -120,7 +123,7 @@ impl IceoryxPolicyIo {
     /// the `command` event) and the three ports, on a node of its own named `node_name`.
     pub fn open(services: &PolicyServices, node_name: &str) -> Result<Self, PolicyIoOpenError> {
         let names = ServiceNames::new(&services.prefix);
-        let node = node(node_name)?;
+        let node = node_of::<LoopService>(node_name)?;
         let clients = services.max_clients;
         let buffer = services.command_buffer;
         let opened = |service: &str| {

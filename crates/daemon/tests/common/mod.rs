@@ -31,15 +31,25 @@ pub fn repo_root() -> PathBuf {
 
 /// A config: `mode`, services under `prefix`, recording into `dir/rec` from the start, no
 /// real-time privileges (tests share two cores) unless `extra` has an `[rt]` table of its
-/// own, plus `extra` tables.
+/// own, plus `extra` tables; `extra`'s lines `ipc.KEY = …` go into the `[ipc]` table.
 pub fn config_text(prefix: &str, dir: &Path, mode: &str, extra: &str) -> String {
+    let (mut ipc, mut rest) = (String::new(), String::new());
+    for line in extra.lines() {
+        let (to, line) = match line.strip_prefix("ipc.") {
+            Some(key) => (&mut ipc, key),
+            None => (&mut rest, line),
+        };
+        to.push_str(line);
+        to.push('\n');
+    }
+    let extra = rest;
     let rt = if extra.contains("[rt]") {
         ""
     } else {
         "[rt]\nsched_fifo = false\nlock_memory = false\n\n"
     };
     format!(
-        "[loop]\nmode = \"{mode}\"\n\n[ipc]\nprefix = \"{prefix}\"\n\n{rt}\
+        "[loop]\nmode = \"{mode}\"\n\n[ipc]\nprefix = \"{prefix}\"\n{ipc}\n{rt}\
          [recording]\nstart = true\ndir = \"{}\"\n\n{extra}\n",
         dir.join("rec").display()
     )
