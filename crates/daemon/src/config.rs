@@ -139,8 +139,10 @@ pub struct IpcConfig {
     /// instead of on the loop thread (default false). On the loop thread the ports are
     /// `ipc::LoopService` ports, which allocate nothing once warm, and a round trip costs what
     /// plain iceoryx2 costs; but when a client connects, the loop's next publish opens its
-    /// connection (shared-memory syscalls, ~0.3 ms once). The I/O thread keeps every iceoryx2
-    /// call off the loop, at two thread wake-ups per round trip (≈ 20× plain iceoryx2's p50):
+    /// connection (shared-memory syscalls, ~0.3 ms once), and a client flooding commands costs
+    /// the loop ≈ 5× the work it costs with the I/O thread (BENCHMARKS.md). The I/O thread
+    /// keeps every iceoryx2 call off the loop, at two thread wake-ups per round trip (≈ 20×
+    /// plain iceoryx2's p50):
     /// it is woken at once by each state the loop queues and by each command a client
     /// notifies (the `command` event); under a SCHED_FIFO loop it runs one priority below it.
     pub io_thread: bool,
