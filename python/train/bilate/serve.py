@@ -203,7 +203,8 @@ def serve(config: ServeConfig) -> dict:
         iox2, node, config.prefix + "command", CommandFrame, config.connect_timeout_s
     )
     publisher = command_service.publisher_builder().create()
-    # The `command` event: a notification after each command wakes the daemon's I/O thread.
+    # The `command` event: a notification after each command wakes the daemon's I/O thread
+    # (`ipc.io_thread = true`; with the ports on the loop thread nobody listens, harmlessly).
     event = _open_event(iox2, node, config.prefix + "command", config.connect_timeout_s)
     notifier = event.notifier_builder().create()
     stop = {"now": False}
