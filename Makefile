@@ -55,6 +55,9 @@ py-test: policy-host
 bench: setup system-deps $(BENCH_MODEL)
 	$(CARGO) bench -p bilateral --bench control_step
 	$(CARGO) bench -p sim_touch --bench trial
+	$(PY) -m pip --disable-pip-version-check install --quiet --editable '$(PY_TRAIN_DIR)[bench]'
+	$(CARGO) build --release -p sim_touch --example demo_rate
+	$(PY) bench/world_yardstick.py --pairs 5
 	$(CARGO) bench -p recorder --bench record
 	bench/record_overhead.sh 7
 	bench/loop_jitter.sh 30 80
