@@ -60,6 +60,7 @@ bench: setup system-deps $(BENCH_MODEL)
 	$(PY) bench/world_yardstick.py --pairs 5
 	$(CARGO) bench -p recorder --bench record
 	bench/record_overhead.sh 7
+	$(CARGO) run --release -p sim_touch --features record --example record_rate -- 9
 	bench/loop_jitter.sh 30 80
 	$(CARGO) bench -p daemon --bench roundtrip
 	PYO3_PYTHON=$(abspath $(PY)) $(CARGO) build --release -p policy_host
