@@ -109,6 +109,12 @@ pub fn fill_world_sample(out: &mut WorldSample, w: &World, c: &Contacts, t_ns: u
 /// lock-step trial ≈ 1500 page faults on its own thread (BENCHMARKS.md, Recording).
 pub const LOCKSTEP_QUEUE_RECORDS: usize = 4096;
 
+/// How long a lock-step trial's writer thread sleeps when it has emptied the queue [µs]. A
+/// trial produces about 3 records per µs of its own time, so the daemon's 1 ms left up to
+/// 3000 records queued whenever the trial ended during a sleep, which the file then waited
+/// for: finishing took 1.3–1.5 ms instead of 0.5–0.6 ms (BENCHMARKS.md, Recording).
+pub const LOCKSTEP_IDLE_SLEEP_US: u64 = 100;
+
 /// Writes a trial to an MCAP file.
 pub struct McapTrialSink {
     recorder: Option<Recorder>,
@@ -121,8 +127,11 @@ pub struct McapTrialSink {
 impl McapTrialSink {
     /// Starts the writer thread for `path` with the run's self-description.
     pub fn create(path: &Path, metadata: RunMetadata) -> Result<Self, StartError> {
-        let config =
-            RecorderConfig { queue_capacity: LOCKSTEP_QUEUE_RECORDS, ..RecorderConfig::default() };
+        let config = RecorderConfig {
+            queue_capacity: LOCKSTEP_QUEUE_RECORDS,
+            idle_sleep_us: LOCKSTEP_IDLE_SLEEP_US,
+            ..RecorderConfig::default()
+        };
         let (recorder, sink) = Recorder::start(path, config, metadata)?;
         Ok(Self { recorder: Some(recorder), sink, lost: 0, saturated: false, at_limit: false })
     }
