@@ -38,9 +38,9 @@ pub struct RecorderConfig {
     /// Message encoding: `protobuf` (default) or `json` (the legacy format).
     pub encoding: Encoding,
     /// Target uncompressed chunk size [bytes]; a chunk is compressed and written once it grows
-    /// past this. Default 256 KiB: a lock-step trial waits less for the writer than with 1 MiB
-    /// chunks (1.14× instead of 1.24× the unrecorded trial, BENCHMARKS.md) for 0.5 % more file.
-    /// A crash loses at most the chunk in progress.
+    /// past this. Default 128 KiB: a lock-step trial waits less for the writer than with 1 MiB
+    /// chunks (1.10× instead of 1.20× the unrecorded trial, BENCHMARKS.md) for 1 % more file.
+    /// A crash loses at most the chunk in progress (≈ 0.12 s of a simulated trial).
     pub chunk_size_bytes: u64,
     /// Compress chunks with zstd (default true). Off only for debugging.
     pub compress: bool,
@@ -64,7 +64,7 @@ impl Default for RecorderConfig {
     fn default() -> Self {
         Self {
             encoding: Encoding::Protobuf,
-            chunk_size_bytes: 256 * 1024,
+            chunk_size_bytes: 128 * 1024,
             compress: true,
             zstd_level: 1,
             rotate_max_bytes: None,
