@@ -10,8 +10,9 @@ viscous friction), a spoon of five boxes on the slave's tip, a free fork held by
 to a moving hand (mocap), a free sphere of food, two plates with rims, a table; the arms track
 a smooth path with position servos: the spoon rests on plate A with the food in it, the fork
 presses on the food, the spoon carries it to plate B with the fork on it and sets it down.
-Prints ms per 7 s trial for both and their ratio per pair, then the medians. MuJoCo's time includes writing the servo targets once per 1 ms from
-Python (measured separately and printed: a few % of it).
+Prints ms per 7 s trial for both and their ratio per pair, then the medians. MuJoCo's time
+includes writing the servo targets once per 1 ms from Python (measured separately and
+printed: about 1 % of it).
 
 What the yardstick is not: the same physics. MuJoCo solves the contacts as a constrained
 optimisation with its own soft-contact model; ours is penalty contacts on revolved profiles.
@@ -38,13 +39,38 @@ PERIOD_STEPS = 10
 TRIAL_S = 7.0
 
 # Two Touch-sized arms: joint 1 about the vertical, joints 2 and 3 pitch; links 0.1325 m;
-# armature = the identified joint inertias [kg m²], damping = viscous friction [N m s/rad].
+# per joint, armature = the identified inertia [kg m²] and damping = the viscous friction
+# [N m s/rad] of Table I (`dynamics::DeviceParams::SLAVE` / `MASTER`).
+SLAVE_INERTIA_KG_M2 = (2.71e-3, 3.08e-3, 1.07e-3)
+MASTER_INERTIA_KG_M2 = (2.92e-3, 3.44e-3, 1.05e-3)
+SLAVE_VISCOUS_N_M_S = 12.0e-3
+MASTER_VISCOUS_N_M_S = 6.87e-3
+L_M = 0.1325
+SLAVE_BASE = (0.0, -0.05, 0.13)
+PLATE_A = (0.19, -0.05)
+PLATE_B = (0.15, 0.09)
+# Spoon centre [x, y, z] and fork tip (the hand) at each waypoint time [s]: the food in the
+# spoon resting on plate A, the fork comes down and presses on it, lift, carry to plate B,
+# down, the fork lifts off, the spoon leaves.
+REST_Z = 0.011
+WAYPOINTS = [
+    (0.0, (0.15, -0.05, REST_Z + 0.005), (0.15, -0.05, 0.08)),
+    (0.5, (0.15, -0.05, REST_Z), (0.15, -0.05, 0.08)),
+    (1.5, (0.15, -0.05, REST_Z), (0.15, -0.05, 0.038)),
+    (2.5, (0.15, -0.05, REST_Z), (0.15, -0.05, 0.036)),
+    (3.0, (0.15, -0.05, REST_Z + 0.03), (0.15, -0.05, 0.066)),
+    (5.0, (0.13, 0.09, REST_Z + 0.03), (0.13, 0.09, 0.066)),
+    (5.5, (0.13, 0.09, REST_Z), (0.13, 0.09, 0.036)),
+    (6.0, (0.13, 0.09, REST_Z), (0.13, 0.09, 0.08)),
+    (7.0, (0.13, 0.09, 0.06), (0.13, 0.09, 0.08)),
+]
+
 SCENE = """
 <mujoco model="bilate-yardstick">
   <compiler angle="radian"/>
   <option timestep="{step}" gravity="0 0 -9.81" integrator="implicitfast"/>
   <default>
-    <joint armature="0.003" damping="0.002" limited="true" range="-2.5 2.5"/>
+    <joint limited="true" range="-2.5 2.5"/>
     <geom friction="0.5 0.005 0.0001" solref="0.004 1" condim="3"/>
     <position kp="10" kv="0.3" ctrllimited="true" ctrlrange="-2.5 2.5"/>
   </default>
@@ -77,9 +103,9 @@ SCENE = """
 def plate_xml(name: str, x: float, y: float) -> str:
     """A plate: a flat disc and a rim of 12 capsules."""
     rim = []
+    r = 0.06
     for k in range(12):
         a0, a1 = 2 * math.pi * k / 12, 2 * math.pi * (k + 1) / 12
-        r = 0.06
         rim.append(
             f'<geom type="capsule" size="0.003" fromto="{r * math.cos(a0):.4f} '
             f'{r * math.sin(a0):.4f} 0.012 {r * math.cos(a1):.4f} {r * math.sin(a1):.4f} 0.012"/>'
@@ -90,7 +116,13 @@ def plate_xml(name: str, x: float, y: float) -> str:
     )
 
 
-def arm_xml(prefix: str, y: float, spoon: bool) -> str:
+def arm_xml(
+    prefix: str,
+    y: float,
+    inertia: tuple[float, float, float],
+    viscous: float,
+    spoon: bool,
+) -> str:
     """A 3-DoF arm (base yaw, shoulder and elbow pitch), 0.1325 m links, a spoon on the slave,
     level where it scoops."""
     scoop = slave_ik(WAYPOINTS[1][1])
@@ -108,14 +140,17 @@ def arm_xml(prefix: str, y: float, spoon: bool) -> str:
         )
     return f"""
     <body name="{prefix}base" pos="0 {y} 0.13">
-      <joint name="{prefix}1" type="hinge" axis="0 0 1"/>
+      <joint name="{prefix}1" type="hinge" axis="0 0 1" armature="{inertia[0]}"
+             damping="{viscous}"/>
       <geom type="cylinder" size="0.02 0.01" mass="0.2" contype="0" conaffinity="0"/>
       <body name="{prefix}upper">
-        <joint name="{prefix}2" type="hinge" axis="0 1 0" armature="0.0034"/>
+        <joint name="{prefix}2" type="hinge" axis="0 1 0" armature="{inertia[1]}"
+               damping="{viscous}"/>
         <geom type="capsule" fromto="0 0 0 0.1325 0 0" size="0.006" mass="0.03"
               contype="0" conaffinity="0"/>
         <body name="{prefix}fore" pos="0.1325 0 0">
-          <joint name="{prefix}3" type="hinge" axis="0 1 0" armature="0.001"/>
+          <joint name="{prefix}3" type="hinge" axis="0 1 0" armature="{inertia[2]}"
+                 damping="{viscous}"/>
           <geom type="capsule" fromto="0 0 0 0.1325 0 0" size="0.005" mass="0.02"
                 contype="0" conaffinity="0"/>
           {tool}
@@ -127,34 +162,16 @@ def arm_xml(prefix: str, y: float, spoon: bool) -> str:
 def scene() -> str:
     """The MJCF of the yardstick scene."""
     plates = plate_xml("plate_a", *PLATE_A) + plate_xml("plate_b", *PLATE_B)
-    xml = SCENE.format(
+    return SCENE.format(
         step=STEP_S,
         plates=plates,
-        arm_slave=arm_xml("s", -0.05, spoon=True),
-        arm_master=arm_xml("m", 0.35, spoon=False),
+        arm_slave=arm_xml(
+            "s", -0.05, SLAVE_INERTIA_KG_M2, SLAVE_VISCOUS_N_M_S, spoon=True
+        ),
+        arm_master=arm_xml(
+            "m", 0.35, MASTER_INERTIA_KG_M2, MASTER_VISCOUS_N_M_S, spoon=False
+        ),
     )
-    return xml
-
-
-L_M = 0.1325
-SLAVE_BASE = (0.0, -0.05, 0.13)
-PLATE_A = (0.19, -0.05)
-PLATE_B = (0.15, 0.09)
-# Spoon centre [x, y, z] and fork tip (the hand) at each waypoint time [s]: the food in the
-# spoon resting on plate A, the fork comes down and presses on it, lift, carry to plate B,
-# down, the fork lifts off, the spoon leaves.
-REST_Z = 0.011
-WAYPOINTS = [
-    (0.0, (0.15, -0.05, REST_Z + 0.005), (0.15, -0.05, 0.08)),
-    (0.5, (0.15, -0.05, REST_Z), (0.15, -0.05, 0.08)),
-    (1.5, (0.15, -0.05, REST_Z), (0.15, -0.05, 0.038)),
-    (2.5, (0.15, -0.05, REST_Z), (0.15, -0.05, 0.036)),
-    (3.0, (0.15, -0.05, REST_Z + 0.03), (0.15, -0.05, 0.066)),
-    (5.0, (0.13, 0.09, REST_Z + 0.03), (0.13, 0.09, 0.066)),
-    (5.5, (0.13, 0.09, REST_Z), (0.13, 0.09, 0.036)),
-    (6.0, (0.13, 0.09, REST_Z), (0.13, 0.09, 0.08)),
-    (7.0, (0.13, 0.09, 0.06), (0.13, 0.09, 0.08)),
-]
 
 
 def _min_jerk(u: float) -> float:
@@ -179,7 +196,7 @@ def slave_ik(p: tuple[float, float, float]) -> list[float]:
     c = (rho * rho + dz * dz - 2 * L_M * L_M) / (2 * L_M * L_M)
     q3 = math.acos(max(-1.0, min(1.0, c)))
     q2 = math.atan2(dz, rho) - math.atan2(math.sin(q3), 1 + math.cos(q3))
-    # MuJoCo's hinge about -y... about +y pitches +x towards -z: a positive angle points down.
+    # A hinge about +y turns +x towards -z, so positive joint 2 and 3 angles point down.
     return [q1, q2, q3]
 
 
