@@ -138,9 +138,17 @@ pub struct World {
     pub crushed_at_s: Option<f64>,
     crush_dwell_s: f64,
     food_law: NormalLaw,
+    /// The spoon's frame at the slave's angles after the last period (`theta0` = those
+    /// angles). The humans, the judge and a recording ask for the spoon at these angles, and
+    /// the next period starts from them, so it is computed once per period (sines and cosines,
+    /// forward kinematics, a Jacobian) instead of three or four times (BENCHMARKS.md,
+    /// Simulated trial). Used only while `slave.theta` has exactly these bits; the geometry
+    /// and plants are fixed from [`World::new`] on.
+    spoon_now: SpoonFrame,
 }
 
 /// Per-period spoon kinematics: the bowl frame linearised about the period's start.
+#[derive(Debug, Clone, Copy)]
 struct SpoonFrame {
     theta0: Vector3<f64>,
     c0: Vector3<f64>,
@@ -181,10 +189,12 @@ impl World {
         fork_mass_kg: f64,
     ) -> Self {
         let food_law = NormalLaw { k: food_params.stiffness_n_m, c: food_params.damping_n_s_m() };
+        let slave_plant = Plant::new(dynamics::DeviceParams::SLAVE, plant, JointLimits::TOUCH);
+        let spoon_now = spoon_frame_at(&geo, &slave_plant, &theta_s0);
         Self {
             geo,
             master_plant: Plant::new(dynamics::DeviceParams::MASTER, plant, JointLimits::TOUCH),
-            slave_plant: Plant::new(dynamics::DeviceParams::SLAVE, plant, JointLimits::TOUCH),
+            slave_plant,
             master: PlantState::at_rest(theta_m0),
             slave: PlantState::at_rest(theta_s0),
             food: Body { p: food_p, v: Vector3::zeros() },
@@ -202,6 +212,7 @@ impl World {
             crush_dwell_s: 0.0,
             food_law,
             food_params,
+            spoon_now,
         }
     }
 
@@ -212,27 +223,24 @@ impl World {
 
     /// The spoon bowl centre (inner bottom) and its up axis, now.
     pub fn spoon(&self) -> (Vector3<f64>, Vector3<f64>) {
-        let frame = self.geo.slave.arm_frame(&self.slave.theta);
-        let (c, _) = frame.point(&self.geo.slave.tool);
-        let (along, normal, _) = frame.axes();
-        (c, self.geo.bowl_axes(&along, &normal).0)
+        if self.spoon_now_is_current() {
+            return (self.spoon_now.c0, self.spoon_now.up);
+        }
+        let f = spoon_frame_at(&self.geo, &self.slave_plant, &self.slave.theta);
+        (f.c0, f.up)
+    }
+
+    /// Whether `spoon_now` is the frame at the slave's current angles, bit for bit.
+    fn spoon_now_is_current(&self) -> bool {
+        let (a, b) = (&self.spoon_now.theta0, &self.slave.theta);
+        (0..3).all(|i| a[i].to_bits() == b[i].to_bits())
     }
 
     fn spoon_frame(&self) -> SpoonFrame {
-        let frame = self.geo.slave.arm_frame(&self.slave.theta);
-        let (c0, jc) = frame.point(&self.geo.slave.tool);
-        let (along, normal, lateral) = frame.axes();
-        let (up, out) = self.geo.bowl_axes(&along, &normal);
-        SpoonFrame {
-            theta0: self.slave.theta,
-            c0,
-            jc,
-            up,
-            out,
-            lateral,
-            w1: -Vector3::y(),
-            w3: along.cross(&normal),
-            spoon_mass_kg: self.spoon_effective_mass_kg(),
+        if self.spoon_now_is_current() {
+            self.spoon_now
+        } else {
+            spoon_frame_at(&self.geo, &self.slave_plant, &self.slave.theta)
         }
     }
 
@@ -283,13 +291,33 @@ impl World {
             }
         }
         self.t_s += period_s;
+        self.spoon_now = spoon_frame_at(&self.geo, &self.slave_plant, &self.slave.theta);
         PeriodReport { master: out_m, slave: out_s, contacts, slave_load_n_m: load }
     }
+}
 
-    /// The slave's inertia seen at the spoon (for friction caps) [kg].
-    fn spoon_effective_mass_kg(&self) -> f64 {
-        let j = self.slave_plant.truth().inertia_kg_m2[0];
-        let r = self.geo.slave.with_tool(ToolOffset::default()).fk_device(&self.slave.theta);
-        j / (r.x * r.x + (r.z + self.geo.slave.l1_m).powi(2)).max(1e-3)
+/// The spoon's frame at slave angles `theta`, linearised there.
+fn spoon_frame_at(geo: &WorldGeometry, slave_plant: &Plant, theta: &Vector3<f64>) -> SpoonFrame {
+    let frame = geo.slave.arm_frame(theta);
+    let (c0, jc) = frame.point(&geo.slave.tool);
+    let (along, normal, lateral) = frame.axes();
+    let (up, out) = geo.bowl_axes(&along, &normal);
+    SpoonFrame {
+        theta0: *theta,
+        c0,
+        jc,
+        up,
+        out,
+        lateral,
+        w1: -Vector3::y(),
+        w3: along.cross(&normal),
+        spoon_mass_kg: spoon_effective_mass_kg(geo, slave_plant, theta),
     }
+}
+
+/// The slave's inertia seen at the spoon (for friction caps) [kg].
+fn spoon_effective_mass_kg(geo: &WorldGeometry, slave_plant: &Plant, theta: &Vector3<f64>) -> f64 {
+    let j = slave_plant.truth().inertia_kg_m2[0];
+    let r = geo.slave.with_tool(ToolOffset::default()).fk_device(theta);
+    j / (r.x * r.x + (r.z + geo.slave.l1_m).powi(2)).max(1e-3)
 }
