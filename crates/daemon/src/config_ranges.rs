@@ -35,6 +35,11 @@ pub const CONFIG_RANGES: &[Row] = &[
     r("recording.recorder.rotate_max_duration_s", Range::above(0.0, 1e7), ""),
     r("recording.recorder.queue_capacity", Range::closed(2.0, 1_048_576.0), "records; allocated"),
     r("recording.recorder.idle_sleep_us", Range::closed(0.0, 1e6), ""),
+    r(
+        "recording.recorder.spare_world_buffers",
+        Range::closed(0.0, 1_048_576.0),
+        "at most `queue_capacity`",
+    ),
     r("controller.safe_stop_damping_n_m_s", Range::closed(0.0, 10.0), ""),
     r("controller.gains.kp_1_s2", Range::closed(0.0, 1e6), ""),
     r("controller.gains.kd_1_s", Range::closed(0.0, 1e4), ""),

@@ -19,6 +19,7 @@ fn full_config() -> toml::Value {
     c.watchdog.hold_after_s = Some(0.06);
     c.recording.recorder.rotate_max_bytes = Some(1 << 30);
     c.recording.recorder.rotate_max_duration_s = Some(600.0);
+    c.recording.recorder.spare_world_buffers = Some(64);
     c.rt.cpu_affinity = vec![0];
     let v = toml::Value::try_from(&c).unwrap();
     DaemonConfig::parse(&toml::to_string(&v).unwrap(), Path::new("full.toml"))

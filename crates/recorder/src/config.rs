@@ -59,6 +59,12 @@ pub struct RecorderConfig {
     pub queue_capacity: usize,
     /// How long the writer thread sleeps when the queue is empty [µs]. Default 1000.
     pub idle_sleep_us: u64,
+    /// Empty `/world` buffers made when the recorder starts (threaded recorder only; see
+    /// `RecordSink::spare_world`). `None` (default): a quarter of `queue_capacity`, enough for
+    /// every world sample the queue can hold. A producer that records its world as
+    /// `PackedWorldSample`s needs none: a lock-step trial sets 0 and so does not make 1024
+    /// buffers (≈ 190 page faults, 0.3 ms) before its first sample.
+    pub spare_world_buffers: Option<usize>,
 }
 
 impl Default for RecorderConfig {
@@ -72,6 +78,7 @@ impl Default for RecorderConfig {
             rotate_max_duration_s: None,
             queue_capacity: 16 * 1024,
             idle_sleep_us: 1000,
+            spare_world_buffers: None,
         }
     }
 }
@@ -107,6 +114,16 @@ pub enum ConfigError {
     /// `zstd_level` is outside 0..=22.
     #[error("recorder.zstd_level must be in 0..=22, got {0}")]
     BadZstdLevel(u32),
+    /// More spare world buffers than the queue holds records (they could never all be used).
+    #[error(
+        "recorder.spare_world_buffers must be at most recorder.queue_capacity ({queue}), got {spares}"
+    )]
+    TooManySpareWorlds {
+        /// The configured spare buffers.
+        spares: usize,
+        /// The queue's capacity.
+        queue: usize,
+    },
     /// An `extra` metadata key collides with a standard `bilate.run` key.
     #[error("run metadata extra key `{0}` collides with a standard bilate.run key")]
     ReservedMetadataKey(String),
@@ -137,6 +154,11 @@ impl RecorderConfig {
         }
         if self.zstd_level > 22 {
             return Err(ConfigError::BadZstdLevel(self.zstd_level));
+        }
+        if let Some(n) = self.spare_world_buffers
+            && n > self.queue_capacity
+        {
+            return Err(ConfigError::TooManySpareWorlds { spares: n, queue: self.queue_capacity });
         }
         Ok(())
     }
@@ -256,6 +278,10 @@ mod tests {
         ));
         assert_eq!(bad(|c| c.queue_capacity = 1), ConfigError::QueueTooSmall(1));
         assert_eq!(bad(|c| c.zstd_level = 23), ConfigError::BadZstdLevel(23));
+        assert_eq!(
+            bad(|c| c.spare_world_buffers = Some(c.queue_capacity + 1)),
+            ConfigError::TooManySpareWorlds { spares: 16385, queue: 16384 }
+        );
     }
 
     /// A `[recorder]` table deserializes with defaults for what it omits and rejects unknown

@@ -76,6 +76,10 @@ pub(crate) fn for_each_message<E>(
             world(w, buf);
             emit(Topic::World, buf.as_bytes())
         }
+        Record::PackedWorld(w) => {
+            world(&w.unpack(), buf);
+            emit(Topic::World, buf.as_bytes())
+        }
         Record::Event(e) => {
             event(e, buf);
             emit(Topic::Events, buf.as_bytes())

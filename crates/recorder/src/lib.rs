@@ -21,6 +21,7 @@ mod from_control;
 mod json;
 mod mcap_file;
 pub mod output;
+pub mod packed_world;
 pub mod proto;
 pub mod proto_decode;
 pub mod proto_encode;
@@ -38,6 +39,7 @@ pub use config::{ConfigError, Encoding, RecorderConfig, RunMetadata};
 /// The `mcap` crate's error, carried inside this crate's error enums.
 pub use mcap::McapError;
 pub use output::{Opener, file_opener, rotated_path};
+pub use packed_world::{PACKED_WORLD_VALUES, PackedWorldSample, WorldLayout};
 pub use read::{
     ChannelLog, Inspection, MetadataRecord, ReadError, ReadMode, ReadReport, Recording,
     inspect_file, read_file, read_file_tolerant, read_files,

@@ -172,6 +172,7 @@ mod tests {
             Record::StateFrame(f) => vec![Decoded::StateFrame(*f)],
             Record::CommandFrame(f) => vec![Decoded::CommandFrame(*f)],
             Record::World(w) => vec![Decoded::World(w.clone())],
+            Record::PackedWorld(w) => vec![Decoded::World(w.unpack())],
             Record::Event(e) => vec![Decoded::Event(e.clone())],
             Record::LoopStats(l) => vec![Decoded::LoopStats(*l)],
         }
@@ -201,6 +202,33 @@ mod tests {
             let want: Vec<String> = split(r).iter().map(text).collect();
             assert_eq!(decoded.iter().map(text).collect::<Vec<_>>(), want);
         }
+    }
+
+    /// A packed world sample is written, in both encodings, as exactly the message of the
+    /// `WorldSample` it unpacks to, and reads back bit for bit (NaN, ±inf, -0.0 included).
+    #[test]
+    fn a_packed_world_is_the_message_of_its_unpacked_sample() {
+        static LAYOUT: crate::WorldLayout = crate::WorldLayout {
+            bodies: &[("food", true), ("fork", true), ("spoon", false)],
+            contacts: &[("food", "spoon"), ("food", "fork"), ("spoon", "plate")],
+        };
+        let mut packed = crate::PackedWorldSample::new(&LAYOUT);
+        packed.t_ns = 1_234_000;
+        let odd = [f64::NAN, f64::INFINITY, -0.0, 5e-324, f64::NEG_INFINITY, -f64::MAX, 0.1];
+        for (i, v) in packed.values.iter_mut().enumerate() {
+            *v = odd[i % odd.len()] * (i as f64 + 1.0);
+        }
+        let record = Record::PackedWorld(packed.clone());
+        let unpacked = Record::World(packed.unpack());
+        assert_eq!(message_bodies(&record), message_bodies(&unpacked));
+        assert_eq!(
+            crate::encode::message_bodies(&record),
+            crate::encode::message_bodies(&unpacked)
+        );
+        let bodies = message_bodies(&record);
+        assert_eq!(bodies.len(), 1);
+        let decoded = decode_protobuf(bodies[0].0, &bodies[0].1).unwrap();
+        assert_eq!(format!("{decoded:?}"), format!("{:?}", Decoded::World(packed.unpack())));
     }
 
     /// A short array is a typed error naming the field; garbage is a protobuf error.

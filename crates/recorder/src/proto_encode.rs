@@ -23,6 +23,8 @@ pub(crate) struct ProtoEncoder {
     state: proto::StateFrame,
     command_frame: proto::CommandFrame,
     world: proto::WorldState,
+    /// A packed world sample is written as the `WorldSample` it unpacks to, here.
+    unpacked_world: WorldSample,
     event: proto::Event,
     stats: proto::LoopStats,
 }
@@ -58,6 +60,7 @@ impl Default for ProtoEncoder {
                 bodies: Vec::with_capacity(8),
                 contacts: Vec::with_capacity(8),
             },
+            unpacked_world: WorldSample::with_capacity(8, 8),
             event: proto::Event::default(),
             stats: proto::LoopStats {
                 wakeup_latency_us: Some(proto::Percentiles::default()),
@@ -114,6 +117,13 @@ impl ProtoEncoder {
             }
             Record::World(w) => {
                 self.world(w);
+                emit(Topic::World, &self.buf)
+            }
+            Record::PackedWorld(w) => {
+                let mut unpacked = std::mem::take(&mut self.unpacked_world);
+                w.unpack_into(&mut unpacked);
+                self.world(&unpacked);
+                self.unpacked_world = unpacked;
                 emit(Topic::World, &self.buf)
             }
             Record::Event(e) => {

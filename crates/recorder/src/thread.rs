@@ -271,7 +271,10 @@ impl Recorder {
         let idle = Duration::from_micros(sink.config().idle_sleep_us.max(1));
         let (producer, consumer) = RingBuffer::new(capacity);
         let (mut spares, spare_worlds) = RingBuffer::new(capacity);
-        let prefill = (capacity as f64 * SPARE_WORLDS_PER_QUEUE_RECORD).ceil() as usize;
+        let prefill = sink
+            .config()
+            .spare_world_buffers
+            .unwrap_or_else(|| (capacity as f64 * SPARE_WORLDS_PER_QUEUE_RECORD).ceil() as usize);
         for _ in 0..prefill.min(capacity) {
             let buffer = WorldSample::with_capacity(SPARE_WORLD_BODIES, SPARE_WORLD_CONTACTS);
             if spares.push(buffer).is_err() {

@@ -2,13 +2,16 @@
 //! controller's enum, re-exported); `from_control` builds records from bilateral's values.
 //!
 //! Every fixed-size record ([`DeviceSample`], [`CommandSample`], [`StateFrameRecord`],
-//! [`CommandFrameRecord`], [`LoopStatsRecord`]) owns no heap memory, so moving one through the
+//! [`CommandFrameRecord`], [`LoopStatsRecord`], and a world of fixed layout as a
+//! [`PackedWorldSample`]) owns no heap memory, so moving one through the
 //! recorder's queue neither allocates nor frees. [`WorldSample`] (two `Vec`s) and
 //! [`EventRecord`] (a `String`) own heap memory: the producer allocates when it builds them and
 //! the writer thread frees them. Body and contact names are `Cow<'static, str>`, so a producer
 //! that names bodies with string literals allocates only the two `Vec`s.
 
 use std::borrow::Cow;
+
+pub use crate::packed_world::PackedWorldSample;
 
 /// Which haptic device a [`DeviceSample`] comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -131,7 +134,7 @@ pub struct ContactForce {
 }
 
 /// The simulated world in one sample (`/world`).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct WorldSample {
     /// Sample time [ns].
     pub t_ns: u64,
@@ -269,6 +272,8 @@ pub enum Record {
     CommandFrame(CommandFrameRecord),
     /// `/world`.
     World(WorldSample),
+    /// `/world`, from a world of fixed layout, inline (no heap).
+    PackedWorld(PackedWorldSample),
     /// `/events`.
     Event(EventRecord),
     /// `/loop_stats`.
@@ -284,6 +289,7 @@ impl Record {
             Record::StateFrame(r) => r.time_ns,
             Record::CommandFrame(r) => r.time_ns,
             Record::World(r) => r.t_ns,
+            Record::PackedWorld(r) => r.t_ns,
             Record::Event(r) => r.t_ns,
             Record::LoopStats(r) => r.t_ns,
         }

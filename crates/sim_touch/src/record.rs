@@ -10,9 +10,9 @@ use std::path::Path;
 
 use dynamics::Vector3;
 use recorder::{
-    BodyPose, CommandSample, ContactForce, Device, DeviceSample, EventKind, EventRecord, Record,
-    RecordSink, Recorder, RecorderConfig, RecorderReport, RunMetadata, StartError, StopError,
-    WorldSample,
+    BodyPose, CommandSample, ContactForce, Device, DeviceSample, EventKind, EventRecord,
+    PackedWorldSample, Record, RecordSink, Recorder, RecorderConfig, RecorderReport, RunMetadata,
+    StartError, StopError, WorldLayout, WorldSample,
 };
 
 use crate::{
@@ -32,8 +32,21 @@ const FORCE_STEPS_PER_N: f64 = (1u64 << 20) as f64;
 /// compressor removes (decimal quanta such as 0.1 µm fill all 52 mantissa bits of a binary
 /// double: 2.2 → 1.9 MB per 7 s trial in protobuf).
 fn quantized(x: f64, steps_per_unit: f64) -> f64 {
-    (x * steps_per_unit).round() / steps_per_unit
+    // Below 2⁵¹ quanta, x + 1.5·2⁵² quanta has a unit in the last place of exactly one quantum,
+    // so the addition rounds x to the grid (ties to even) and the subtraction is exact: two
+    // additions instead of `round` (a library call on the x86-64 baseline, ≈ 3 % of a recorded
+    // trial for the 21 numbers of a sample; BENCHMARKS.md, Recording). `copysign` keeps the
+    // sign of a zero as rounding does.
+    let magic = 1.5 * TWO_POW_52 / steps_per_unit;
+    if x.abs() < 0.5 * TWO_POW_52 / steps_per_unit {
+        ((x + magic) - magic).copysign(x)
+    } else {
+        (x * steps_per_unit).round_ties_even() / steps_per_unit // NaN, ±∞, huge values
+    }
 }
+
+/// 2⁵²: from here on every double is an integer.
+const TWO_POW_52: f64 = 4_503_599_627_370_496.0;
 
 fn rounded(v: &Vector3<f64>, steps_per_unit: f64) -> [f64; 3] {
     v.map(|x| quantized(x, steps_per_unit)).into()
@@ -100,6 +113,45 @@ pub fn fill_world_sample(out: &mut WorldSample, w: &World, c: &Contacts, t_ns: u
     ]);
 }
 
+/// The serving world's `/world` layout: the bodies and contacts [`fill_world_sample`] writes,
+/// in its order.
+pub static SERVING_WORLD_LAYOUT: WorldLayout = WorldLayout {
+    bodies: &[("food", true), ("fork", true), ("spoon", false)],
+    contacts: &[
+        ("food", "spoon"),
+        ("food", "fork"),
+        ("food", "plate_a"),
+        ("food", "plate_b"),
+        ("food", "table"),
+        ("spoon", "plate"),
+    ],
+};
+
+/// [`world_sample`] as a [`PackedWorldSample`] of [`SERVING_WORLD_LAYOUT`]: the same numbers,
+/// moved to the writer inline instead of in a heap buffer (what a lock-step trial records).
+pub fn packed_world_sample(w: &World, c: &Contacts, t_ns: u64) -> PackedWorldSample {
+    let (spoon, _) = w.spoon();
+    let mut out = PackedWorldSample::new(&SERVING_WORLD_LAYOUT);
+    out.t_ns = t_ns;
+    let x = &mut out.values;
+    for i in 0..3 {
+        x[i] = quantized(w.food.p[i], POSITION_STEPS_PER_M);
+        x[3 + i] = quantized(w.food.v[i], VELOCITY_STEPS_PER_M_S);
+        x[6 + i] = quantized(w.fork.p[i], POSITION_STEPS_PER_M);
+        x[9 + i] = quantized(w.fork.v[i], VELOCITY_STEPS_PER_M_S);
+        x[12 + i] = quantized(spoon[i], POSITION_STEPS_PER_M);
+    }
+    x[15..].copy_from_slice(&[
+        force(c.food_spoon_n),
+        force(c.food_fork_n),
+        force(c.food_plate_a_n),
+        force(c.food_plate_b_n),
+        force(c.food_table_n),
+        force(c.spoon_plate_n),
+    ]);
+    out
+}
+
 /// Queue capacity of a lock-step trial's recorder [records]: about 0.7 s of samples at 6
 /// records per sample, or 6 ms of a lock-step trial running 100× real time. The trial waits
 /// for room when the queue is full (no record is lost), so a longer queue buys nothing; a
@@ -130,6 +182,8 @@ impl McapTrialSink {
         let config = RecorderConfig {
             queue_capacity: LOCKSTEP_QUEUE_RECORDS,
             idle_sleep_us: LOCKSTEP_IDLE_SLEEP_US,
+            // Its world goes as `PackedWorldSample`s: no heap buffers to recycle.
+            spare_world_buffers: Some(0),
             ..RecorderConfig::default()
         };
         let (recorder, sink) = Recorder::start(path, config, metadata)?;
@@ -173,9 +227,7 @@ impl TrialSink for McapTrialSink {
         self.push(Record::Device(master));
         self.push(Record::Device(slave));
         self.push(Record::Command(CommandSample::from_applied(t_ns, &st.applied)));
-        let mut world = self.sink.spare_world_or_new();
-        fill_world_sample(&mut world, s.world, &s.report.contacts, t_ns);
-        self.push(Record::World(world));
+        self.push(Record::PackedWorld(packed_world_sample(s.world, &s.report.contacts, t_ns)));
         if let Some(f) = s.state_frame {
             self.push(Record::StateFrame(f.into()));
         }
@@ -203,5 +255,49 @@ impl TrialSink for McapTrialSink {
             detail.to_owned()
         };
         self.push(Record::Event(EventRecord { t_ns, kind: event_kind(kind), detail }));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{FORCE_STEPS_PER_N, POSITION_STEPS_PER_M, quantized};
+
+    /// Bit for bit the nearest multiple of the quantum, ties to even: on halves of both signs
+    /// and their neighbours, −0.0, subnormals, the 2⁵¹-quanta boundary of the fast path,
+    /// NaN, ±∞, the largest doubles and a sweep of ordinary values.
+    #[test]
+    fn quantized_is_the_nearest_multiple_of_the_quantum_ties_to_even() {
+        for steps in [POSITION_STEPS_PER_M, FORCE_STEPS_PER_N] {
+            let q = 1.0 / steps;
+            let edge = 2f64.powi(51) * q;
+            let mut xs = vec![
+                0.0,
+                -0.0,
+                5e-324,
+                -5e-324,
+                edge,
+                -edge,
+                f64::from_bits(edge.to_bits() - 1),
+                edge + 0.5 * q,
+                2.0 * edge + q,
+                f64::MAX,
+                f64::MIN,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NAN,
+            ];
+            for k in -4000..4000 {
+                let x = k as f64 * 0.5 * q; // every other one a tie
+                xs.extend([x, f64::from_bits(x.to_bits() ^ 1)]);
+                xs.push(k as f64 * 1.234_567_890_123e-3 * 2f64.powi(k % 40));
+            }
+            for x in xs {
+                let (got, want) = (quantized(x, steps), (x * steps).round_ties_even() / steps);
+                assert!(
+                    got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                    "{x:e}: {got:e} vs {want:e}"
+                );
+            }
+        }
     }
 }

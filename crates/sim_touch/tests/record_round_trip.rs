@@ -1,16 +1,22 @@
 //! A recorded 7 s trial reads back with 7000 samples per device channel, bit-equal to what
-//! the simulation produced, in order, with monotonic log times; the file describes its run.
+//! the simulation produced, in order, with monotonic log times; the file describes its run. Its
+//! `/world` (moved to the writer packed) equals the heap `WorldSample` of each sample.
 #![cfg(feature = "record")]
 
 use bilateral::{ControllerConfig, Mode};
-use recorder::{RunMetadata, read_file};
-use sim_touch::{Drive, Sample, Scenario, TrialSink, record::McapTrialSink, run_trial};
+use recorder::{RunMetadata, WorldSample, read_file};
+use sim_touch::{
+    Drive, Sample, Scenario, TrialSink,
+    record::{McapTrialSink, world_sample},
+    run_trial,
+};
 
 /// Records into MCAP and keeps the slave/master angles as produced.
 struct Tee {
     mcap: McapTrialSink,
     slave: Vec<[f64; 3]>,
     master_tau_res: Vec<[f64; 3]>,
+    world: Vec<WorldSample>,
 }
 
 impl TrialSink for Tee {
@@ -19,6 +25,8 @@ impl TrialSink for Tee {
         self.slave.push([e.theta[0], e.theta[1], e.theta[2]]);
         let m = &s.step.est_m;
         self.master_tau_res.push([m.tau_res[0], m.tau_res[1], m.tau_res[2]]);
+        let t_ns = self.world.len() as u64 * 1_000_000;
+        self.world.push(world_sample(s.world, &s.report.contacts, t_ns));
         self.mcap.sample(s);
     }
     fn event(&mut self, t_s: f64, kind: &str, detail: &str) {
@@ -49,6 +57,7 @@ fn a_recorded_trial_reads_back_sample_for_sample() {
         mcap: McapTrialSink::create(&path, meta).unwrap(),
         slave: vec![],
         master_tau_res: vec![],
+        world: vec![],
     };
     let summary = run_trial(
         &scenario,
@@ -58,7 +67,7 @@ fn a_recorded_trial_reads_back_sample_for_sample() {
         Some(&mut tee),
     )
     .unwrap();
-    let Tee { mcap, slave, master_tau_res } = tee;
+    let Tee { mcap, slave, master_tau_res, world } = tee;
     let (report, lost) = mcap.finish().unwrap();
     assert_eq!(lost, 0);
     assert_eq!(report.dropped_records, 0);
@@ -74,6 +83,9 @@ fn a_recorded_trial_reads_back_sample_for_sample() {
     }
     for (k, m) in rec.master.iter().enumerate() {
         assert_eq!(m.tau_res, master_tau_res[k], "master τres sample {k}");
+    }
+    for (k, w) in rec.world.iter().enumerate() {
+        assert_eq!(w, &world[k], "world sample {k}");
     }
     assert!(rec.events.iter().any(|e| e.detail == "success" || e.detail.contains(" at ")));
     // The file explains itself: the scenario and seed in it reproduce the trajectory.

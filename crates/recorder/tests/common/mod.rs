@@ -61,6 +61,7 @@ pub fn per_channel(records: &[Record]) -> PerChannel {
             Record::StateFrame(f) => p.state_frames.push(*f),
             Record::CommandFrame(f) => p.command_frames.push(*f),
             Record::World(w) => p.world.push(w.clone()),
+            Record::PackedWorld(w) => p.world.push(w.unpack()),
             Record::Event(e) => p.events.push(e.clone()),
             Record::LoopStats(l) => p.loop_stats.push(*l),
         }
