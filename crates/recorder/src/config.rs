@@ -40,7 +40,7 @@ pub struct RecorderConfig {
     /// Target uncompressed chunk size [bytes]; a chunk is compressed and written once it grows
     /// past this. Default 128 KiB: compressing a smaller chunk stops the writer for less time,
     /// so a lock-step trial waits less for it (BENCHMARKS.md, Recording: 1.24× the unrecorded
-    /// trial with 1 MiB chunks, 1.10–1.13× now) for 1 % more file. A crash loses at most the
+    /// trial with 1 MiB chunks, 1.10–1.13× with 128 KiB) for 1 % more file. A crash loses at most the
     /// chunk in progress (≈ 0.12 s of a simulated trial).
     pub chunk_size_bytes: u64,
     /// Compress chunks with zstd (default true). Off only for debugging.
