@@ -75,16 +75,17 @@ impl<'a> Drive<'a> {
     }
 }
 
-/// 64-bit FNV-1a over the trajectory.
+/// 64-bit FNV-1a over the trajectory, one step per 64-bit word (a double's bits) instead of
+/// per byte: eight times fewer dependent multiplications, about 4 % of a trial (BENCHMARKS.md,
+/// Simulated trial). Each step (xor, then multiply by the odd prime) is a bijection of the
+/// state, so a change in any one value always changes the hash.
 #[derive(Debug, Clone, Copy)]
 struct Fnv(u64);
 
 impl Fnv {
     fn add(&mut self, v: &Vector3<f64>) {
         for x in v.iter() {
-            for b in x.to_bits().to_le_bytes() {
-                self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01B3);
-            }
+            self.0 = (self.0 ^ x.to_bits()).wrapping_mul(0x0000_0100_0000_01B3);
         }
     }
 }

@@ -105,7 +105,8 @@ pub struct TrialSummary {
     pub peak_food_force_n: f64,
     /// Largest spoon–plate force [N].
     pub peak_spoon_plate_n: f64,
-    /// FNV-1a hash of the trajectory (both devices' angles, food position, every 1 ms).
+    /// FNV-1a hash of the trajectory (both devices' angles, food position, every 1 ms), one
+    /// step per double (since 2026-12-24; before, per byte).
     pub hash: u64,
     /// 1 ms samples simulated.
     pub samples: u64,
