@@ -8,11 +8,10 @@
 
 use std::path::Path;
 
-use dynamics::Vector3;
 use recorder::{
-    BodyPose, CommandSample, ContactForce, Device, DeviceSample, EventKind, EventRecord,
-    PackedWorldSample, Record, RecordSink, Recorder, RecorderConfig, RecorderReport, RunMetadata,
-    StartError, StopError, WorldLayout, WorldSample,
+    CommandSample, Device, DeviceSample, EventKind, EventRecord, PackedWorldSample, Record,
+    RecordSink, Recorder, RecorderConfig, RecorderReport, RunMetadata, StartError, StopError,
+    WorldLayout, WorldSample,
 };
 
 use crate::{
@@ -48,10 +47,6 @@ fn quantized(x: f64, steps_per_unit: f64) -> f64 {
 /// 2⁵²: from here on every double is an integer.
 const TWO_POW_52: f64 = 4_503_599_627_370_496.0;
 
-fn rounded(v: &Vector3<f64>, steps_per_unit: f64) -> [f64; 3] {
-    v.map(|x| quantized(x, steps_per_unit)).into()
-}
-
 fn force(x: f64) -> f64 {
     quantized(x, FORCE_STEPS_PER_N)
 }
@@ -80,41 +75,13 @@ pub fn world_sample(w: &World, c: &Contacts, t_ns: u64) -> WorldSample {
 
 /// [`world_sample`] written into `out` (emptied first): with a buffer that has room for 3
 /// bodies and 6 contacts, as a recycled one has ([`recorder::RecordSink::spare_world`]), it
-/// allocates nothing.
+/// allocates nothing. It is [`packed_world_sample`] unpacked, so both paths write the same.
 pub fn fill_world_sample(out: &mut WorldSample, w: &World, c: &Contacts, t_ns: u64) {
-    let (spoon, _) = w.spoon();
-    let contact = |a: &'static str, b: &'static str, f: f64| ContactForce {
-        a: a.into(),
-        b: b.into(),
-        normal_force_n: force(f),
-    };
-    out.clear();
-    out.t_ns = t_ns;
-    out.bodies.extend([
-        BodyPose {
-            name: "food".into(),
-            p: rounded(&w.food.p, POSITION_STEPS_PER_M),
-            v: rounded(&w.food.v, VELOCITY_STEPS_PER_M_S),
-        },
-        BodyPose {
-            name: "fork".into(),
-            p: rounded(&w.fork.p, POSITION_STEPS_PER_M),
-            v: rounded(&w.fork.v, VELOCITY_STEPS_PER_M_S),
-        },
-        BodyPose { name: "spoon".into(), p: rounded(&spoon, POSITION_STEPS_PER_M), v: [0.0; 3] },
-    ]);
-    out.contacts.extend([
-        contact("food", "spoon", c.food_spoon_n),
-        contact("food", "fork", c.food_fork_n),
-        contact("food", "plate_a", c.food_plate_a_n),
-        contact("food", "plate_b", c.food_plate_b_n),
-        contact("food", "table", c.food_table_n),
-        contact("spoon", "plate", c.spoon_plate_n),
-    ]);
+    packed_world_sample(w, c, t_ns).unpack_into(out);
 }
 
-/// The serving world's `/world` layout: the bodies and contacts [`fill_world_sample`] writes,
-/// in its order.
+/// The serving world's `/world` layout: food, fork and spoon (the spoon without a velocity),
+/// the food's contacts and the spoon–plate force, in this order.
 pub static SERVING_WORLD_LAYOUT: WorldLayout = WorldLayout {
     bodies: &[("food", true), ("fork", true), ("spoon", false)],
     contacts: &[
