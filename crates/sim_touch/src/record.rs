@@ -9,9 +9,9 @@
 use std::path::Path;
 
 use recorder::{
-    CommandSample, Device, DeviceSample, EventKind, EventRecord, PackedWorldSample, Record,
-    RecordSink, Recorder, RecorderConfig, RecorderReport, RunMetadata, StartError, StopError,
-    WorldLayout, WorldSample,
+    CommandSample, Device, DeviceSample, EventKind, EventRecord, PACKED_WORLD_VALUES,
+    PackedWorldSample, Record, RecordSink, Recorder, RecorderConfig, RecorderReport, RunMetadata,
+    StartError, StopError, WorldLayout, WorldSample,
 };
 
 use crate::{
@@ -94,12 +94,19 @@ pub static SERVING_WORLD_LAYOUT: WorldLayout = WorldLayout {
     ],
 };
 
+const _: () = assert!(SERVING_WORLD_LAYOUT.values() == PACKED_WORLD_VALUES);
+
 /// [`world_sample`] as a [`PackedWorldSample`] of [`SERVING_WORLD_LAYOUT`]: the same numbers,
 /// moved to the writer inline instead of in a heap buffer (what a lock-step trial records).
 pub fn packed_world_sample(w: &World, c: &Contacts, t_ns: u64) -> PackedWorldSample {
     let (spoon, _) = w.spoon();
-    let mut out = PackedWorldSample::new(&SERVING_WORLD_LAYOUT);
-    out.t_ns = t_ns;
+    // Built directly, not through `PackedWorldSample::new`: the layout's size is checked once,
+    // at compile time (below), instead of in every 1 ms sample.
+    let mut out = PackedWorldSample {
+        t_ns,
+        layout: &SERVING_WORLD_LAYOUT,
+        values: [0.0; PACKED_WORLD_VALUES],
+    };
     let x = &mut out.values;
     for i in 0..3 {
         x[i] = quantized(w.food.p[i], POSITION_STEPS_PER_M);
