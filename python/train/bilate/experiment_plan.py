@@ -5,7 +5,7 @@ diagnostics — as `bilate.jobs.Job`s that `bilate.experiment.run_jobs` executes
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from bilate.evaluate import PAPER_CONDITIONS
@@ -44,6 +44,10 @@ class ModelSpec:
     from; None: fresh weights."""
     target_mean_s: float = 0.0
     """The target averaged over this long (the hold remedies: one period); 0: the paper's."""
+    seed: int | None = None
+    """The training seed when not the protocol's `train.seed` (`seed_specs`)."""
+    base: str | None = None
+    """For another seed's model, the name of the model it repeats (`seed_specs`)."""
 
 
 def model_specs(p: Protocol) -> list[ModelSpec]:
@@ -83,6 +87,42 @@ def model_specs(p: Protocol) -> list[ModelSpec]:
                 )
             )
     return specs
+
+
+def seed_name(name: str, seed: int) -> str:
+    """The folder name of model `name` trained with another seed."""
+    return f"{name}-seed{seed}"
+
+
+def seed_specs(p: Protocol) -> list[ModelSpec]:
+    """The models of `train.seed_models` (empty: every model of `model_specs` but the dagger
+    rounds, a chain of fine-tunings rather than one training), once per `train.extra_seeds`:
+    the same data and settings, another seed."""
+    chosen = set(p.train.seed_models)
+    return [
+        replace(spec, name=seed_name(spec.name, s), seed=s, base=spec.name)
+        for s in p.train.extra_seeds
+        for spec in model_specs(p)
+        if spec.remedy != "dagger" and (not chosen or spec.name in chosen)
+    ]
+
+
+def check_model_names(p: Protocol) -> None:
+    """The protocol's model lists name models it trains (ExperimentError naming the key)."""
+    names = [s.name for s in model_specs(p)]
+    lists = [("train.seed_models", p.train.seed_models)]
+    lists += [
+        (f"{label}.torch_models", es.torch_models)
+        for label, es in (("eval", p.eval), ("heldout", p.heldout))
+        if es is not None
+    ]
+    for key, models in lists:
+        for m in models:
+            if m not in names or (key == "train.seed_models" and "+dagger" in m):
+                raise ExperimentError(
+                    f"{p.source}: {key}: no model '{m}' to use here "
+                    f"(models: {', '.join(n for n in names if '+dagger' not in n)})"
+                )
 
 
 def conditions(spec: EvalSpec, scenarios: Path) -> list[tuple[str, str]]:
@@ -157,7 +197,8 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                 )
             )
             previous = f"sm-4ch+dagger{r}"
-    for spec in model_specs(p):
+    check_model_names(p)
+    for spec in model_specs(p) + seed_specs(p):
         data = f"collect-{spec.data}"
         model = str(out / "models" / spec.name)
         train_job = f"train-{spec.name}"
@@ -174,21 +215,27 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                     "epochs": spec.epochs or p.train.epochs,
                     "patience": p.train.patience if spec.patience is None else spec.patience,
                     "lr": p.train.lr,
-                    "seed": p.train.seed,
+                    "seed": p.train.seed if spec.seed is None else spec.seed,
                     "val_fraction": p.train.val_fraction,
                     "data": str(out / f"demos-{spec.data}"),
                     "init": str(out / "models" / spec.init) if spec.init else "",
                 },
                 after=(data, *((f"train-{spec.init}",) if spec.init else ())),
                 # The dagger chain (the paper's SM-4CH, then each round) is the longest path.
-                priority=0 if spec.name == "sm-4ch" or spec.remedy == "dagger" else 1,
+                # Other seeds' models last: the protocol's own results come first.
+                priority=0
+                if spec.name == "sm-4ch" or spec.remedy == "dagger"
+                else (1 if spec.base is None else 2),
             )
         )
         # The native backend: verdicts that do not depend on the CPU (bilate.policy).
         evals = [("paper", p.eval, paper, "native", "zoh")]
         if heldout:
             evals.append(("heldout", p.heldout, heldout, "native", "zoh"))
-        if spec.method == "sm-4ch":
+        for label, es, conds in (("paper", p.eval, paper), ("heldout", p.heldout, heldout)):
+            if es is not None and spec.name in es.torch_models:
+                evals.append((f"{label}-torch", es, conds, "torch", "zoh"))
+        if spec.method == "sm-4ch" and spec.base is None:  # other seeds: no timing variants
             evals += [
                 ("paper-interp", p.eval, paper, "native", "interp"),
                 ("paper-interleaved", p.eval, paper, "native", "interleaved"),
@@ -213,6 +260,8 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                     after=(train_job,),
                 )
             )
+        if spec.base is not None:
+            continue  # the teacher-forced diagnostics are the protocol seed's
         jobs.append(
             Job(
                 f"open-loop-{spec.name}",

@@ -93,6 +93,14 @@ class TrainSpec:
     """Epochs of each dagger round's fine-tuning (from the previous round's weights)."""
     dagger_patience: int = 8
     """Validation stopping of each dagger round's fine-tuning (0: off)."""
+    extra_seeds: tuple[int, ...] = ()
+    """Training seeds beyond `seed` (issue 14, rung 6: robust, not lucky): the paper's three
+    models and every remedy but dagger are trained again with each, on the same
+    demonstrations, and evaluated on the paper's and the held-out conditions; the report
+    gives each method's mean and minimum over all seeds. Empty: `seed` alone."""
+    seed_models: tuple[str, ...] = ()
+    """The models (names of this experiment) that `extra_seeds` trains again; empty: every
+    model but the dagger rounds."""
 
 
 @dataclass(frozen=True)
@@ -105,6 +113,11 @@ class EvalSpec:
     """Trials per condition."""
     seed: int = 1000
     """First seed (condition i uses seed + 100 i + k)."""
+    torch_models: tuple[str, ...] = ()
+    """Models (names of this experiment, e.g. "sm-4ch") evaluated on these conditions with
+    the torch backend too, beside the native one every model is judged with (issue 14,
+    rung 6: verdict counts within ±3 of 60). Torch's verdicts depend on how the CPU rounds
+    (docs/portability.md); the native ones do not."""
 
 
 @dataclass(frozen=True)
@@ -145,7 +158,14 @@ def _table(cls: type, data: Any, where: str) -> Any:
         if key not in names:
             raise ProtocolError(f"{where}: unknown key '{key}'")
     values = dict(data)
-    for key in ("remedies", "conditions", "dagger_betas"):
+    for key in (
+        "remedies",
+        "conditions",
+        "dagger_betas",
+        "extra_seeds",
+        "seed_models",
+        "torch_models",
+    ):
         if isinstance(values.get(key), list):
             values[key] = tuple(values[key])
     try:
@@ -187,10 +207,25 @@ def _check(p: Protocol, where: str) -> None:
     for b in betas:
         if isinstance(b, bool) or not isinstance(b, int | float) or not 0.0 <= b <= 1.0:
             raise ProtocolError(f"{where}: train.dagger_betas must be numbers in [0, 1], got {b!r}")
+    seeds = p.train.extra_seeds
+    if not isinstance(seeds, tuple) or any(
+        isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds
+    ):
+        raise ProtocolError(f"{where}: train.extra_seeds must be a list of integers >= 0")
+    if len(set(seeds)) != len(seeds) or p.train.seed in seeds:
+        raise ProtocolError(
+            f"{where}: train.extra_seeds must differ from each other and from train.seed"
+        )
+    sm = p.train.seed_models
+    if not isinstance(sm, tuple) or any(not isinstance(m, str) or not m for m in sm):
+        raise ProtocolError(f"{where}: train.seed_models must be a list of model names")
     for name, spec in (("eval", p.eval), ("heldout", p.heldout)):
         if spec is None:
             continue
         positive(f"{name}.trials", spec.trials)
+        tm = spec.torch_models
+        if not isinstance(tm, tuple) or any(not isinstance(m, str) or not m for m in tm):
+            raise ProtocolError(f"{where}: {name}.torch_models must be a list of model names")
         if spec.conditions != "paper" and (isinstance(spec.conditions, str) or not spec.conditions):
             raise ProtocolError(f"{where}: {name}.conditions must be 'paper' or a list")
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from bilate.experiment_plan import seed_name, seed_specs
 from bilate.methods import DATA_FOR
 from bilate.paper import METHOD_ORDER, TABLE_III, paper_total
 from bilate.report_text import render
@@ -19,6 +20,10 @@ from bilate.results import ConditionResult, EvalResult
 
 REPLAY_VALID = 0.9
 """A same-partner replay rate at or above this validates the pipeline (issue 7: ≈ 100 %)."""
+
+BACKEND_TOLERANCE = 3
+"""Issue 14, rung 6: one model's successes with the torch and the native backend may differ
+by this many trials (of 60) — the trials whose verdict a last-bit rounding difference flips."""
 
 
 def _load(path: Path) -> dict:
@@ -43,6 +48,54 @@ def _compact(rows: list[ConditionResult]) -> list[dict]:
 
 def _table(results: EvalResult) -> dict:
     return {"rows": _compact(results.rows), "total": results.total.to_json()}
+
+
+def _totals(out: Path, name: str, label: str) -> dict | None:
+    path = out / "eval" / f"{name}-{label}" / "results.json"
+    return EvalResult.load(path).total.to_json() if path.exists() else None
+
+
+def seed_results(out: Path, protocol, specs) -> dict:
+    """Issue 14, rung 6: per model with other training seeds, each seed's totals on the
+    paper's and the held-out conditions, and their mean and minimum successes."""
+    seeds = protocol.train.extra_seeds
+    bases = {s.base for s in seed_specs(protocol)}
+    res: dict = {}
+    for spec in specs:
+        if spec.name not in bases:
+            continue
+        per: dict = {}
+        for label in ("paper", "heldout"):
+            rows = []
+            for s in (protocol.train.seed, *seeds):
+                name = spec.name if s == protocol.train.seed else seed_name(spec.name, s)
+                t = _totals(out, name, label)
+                if t is not None:
+                    rows.append({"seed": s, **t})
+            if rows:
+                n = [r["successes"] for r in rows]
+                per[label] = {"seeds": rows, "mean": sum(n) / len(n), "min": min(n)}
+        if per:
+            res[spec.name] = per
+    return res
+
+
+def backend_results(out: Path, protocol) -> dict:
+    """Issue 14, rung 6: the models evaluated with both backends, their totals and the
+    difference in successes (torch - native)."""
+    res: dict = {}
+    for label, es in (("paper", protocol.eval), ("heldout", protocol.heldout)):
+        for name in es.torch_models if es else ():
+            native, torch = _totals(out, name, label), _totals(out, name, f"{label}-torch")
+            if native is None or torch is None:
+                continue
+            res.setdefault(label, {})[name] = {
+                "native": native,
+                "torch": torch,
+                "difference": torch["successes"] - native["successes"],
+                "within": abs(torch["successes"] - native["successes"]) <= BACKEND_TOLERANCE,
+            }
+    return res
 
 
 def collect_results(out: Path, protocol, record: dict, specs, summaries: dict) -> dict:
@@ -80,6 +133,8 @@ def collect_results(out: Path, protocol, record: dict, specs, summaries: dict) -
         },
         "models": models,
         "tables": tables,
+        "seeds": seed_results(out, protocol, specs),
+        "backends": backend_results(out, protocol),
         "diagnostics": diag,
         "paper_table_iii": TABLE_III,
     }

@@ -154,6 +154,7 @@ def render(results: dict, fig: dict) -> str:
             lines.append(f"- {LABELS[m]}: {_reason_text(_reasons(rows))}{med}")
     lines += _diagnostics_text(results)
     lines += _beyond_text(results)
+    lines += _robust_text(results)
     lines += _demos_text(results)
     lines += _trials_text(results)
     lines += ["", "## Figures", ""]
@@ -385,6 +386,87 @@ def _beyond_text(results: dict) -> list[str]:
             *_models_table(t["heldout"], names),
         ]
     return out
+
+
+def _label(name: str) -> str:
+    """A model's name with the paper's method label: "sm-4ch+hold-noise" → "SM-4CH+hold-noise"."""
+    method, plus, remedy = name.partition("+")
+    return LABELS.get(method, method) + plus + remedy
+
+
+def _seed_cells(per: dict | None) -> list[str]:
+    if not per:
+        return ["—", "—"]
+    n = per["seeds"][0]["trials"]
+    counts = " / ".join(str(r["successes"]) for r in per["seeds"])
+    return [f"{counts} of {n}", f"{per['mean']:.1f} / {per['min']}"]
+
+
+def _robust_text(results: dict) -> list[str]:
+    """Issue 14, rung 6: training seeds (mean and minimum per model) and the two backends."""
+    seeds, backends = results.get("seeds") or {}, results.get("backends") or {}
+    if not seeds and not backends:
+        return []
+    out = ["", "## Robust, not lucky: training seeds and backends", ""]
+    if seeds:
+        order = [s["seed"] for s in next(iter(seeds.values()))["paper"]["seeds"]]
+        out += [
+            "Each model below trained again with other seeds (weights, order and validation "
+            "split; the same demonstrations and settings), each evaluated on "
+            f"the same conditions and evaluation seeds. Training seeds {', '.join(map(str, order))}"
+            " (the first is the model of every table above):",
+            "",
+            "| Model | paper, per seed | paper mean / min | held-out, per seed "
+            "| held-out mean / min |",
+            "|---|---|---|---|---|",
+        ]
+        for name, per in seeds.items():
+            cells = _seed_cells(per.get("paper")) + _seed_cells(per.get("heldout"))
+            out.append(f"| {_label(name)} | " + " | ".join(cells) + " |")
+        findings = _seed_findings(seeds)
+        out += ["", *findings] if findings else []
+    for label, models in backends.items():
+        what = "the paper's conditions" if label == "paper" else "the held-out conditions"
+        out += [
+            "",
+            f"The same model judged with both policy backends on {what} (native: the Rust "
+            "LSTM every table uses, whose verdicts do not depend on the CPU; torch: the "
+            "trained module itself, which rounds as this CPU's kernels do):",
+            "",
+            "| Model | native | torch | torch - native | within ±3 |",
+            "|---|---|---|---|---|",
+        ]
+        for name, b in models.items():
+            out.append(
+                f"| {_label(name)} | {b['native']['successes']}/{b['native']['trials']}"
+                f" | {b['torch']['successes']}/{b['torch']['trials']} | {b['difference']:+d} | "
+                + ("yes" if b["within"] else "**no**")
+                + " |"
+            )
+    return out
+
+
+def _seed_findings(seeds: dict) -> list[str]:
+    """Whether SM-4CH is first over seeds, for the paper models and for each variant."""
+    lines = []
+    for suffix in sorted({n.partition("+")[2] for n in seeds}):
+        tag = f"+{suffix}" if suffix else ""
+        names = [f"{m}{tag}" for m in METHOD_ORDER]
+        if not all(n in seeds and "paper" in seeds[n] for n in names):
+            continue
+        mean = {n: seeds[n]["paper"]["mean"] for n in names}
+        low = {n: seeds[n]["paper"]["min"] for n in names}
+        sm, others = f"sm-4ch{tag}", [n for n in names if n != f"sm-4ch{tag}"]
+        first = mean[sm] > max(mean[n] for n in others)
+        lines.append(
+            f"- {_label(sm)}: mean {mean[sm]:.1f}, minimum {low[sm]} on the paper's "
+            "conditions; it is "
+            + ("first" if first else "**not** first")
+            + " of the three by the mean ("
+            + ", ".join(f"{_label(n)} {mean[n]:.1f}" for n in others)
+            + ")."
+        )
+    return lines
 
 
 def _betas_text(results: dict) -> str:

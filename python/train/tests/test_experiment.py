@@ -27,16 +27,19 @@ remedies = ["residual", "dagger"]
 dagger_betas = [0.5]
 dagger_trials_per_food = 1
 dagger_epochs = 2
+extra_seeds = [1]
+seed_models = ["sm-4ch"]
 [eval]
 conditions = ["salad1", "plate-high-pingpong"]
 trials = 1
+torch_models = ["sm-4ch"]
 [heldout]
 conditions = ["pushback-salad1"]
 trials = 1
 seed = 5000
 """
 
-DETERMINED = ("tables", "diagnostics", "demonstrations", "findings")
+DETERMINED = ("tables", "diagnostics", "demonstrations", "findings", "seeds")
 
 
 def _stable(results: dict) -> dict:
@@ -125,6 +128,29 @@ def test_outputs_have_the_papers_shape(mini) -> None:
             assert (out / "figures" / t["recording"]).stat().st_size > 1000
             assert f"figures/{t['picture']}" in report
     assert "## One success and one failure per model" in report
+    # Rung 6: SM-4CH trained again with seed 1 (only it: seed_models) and judged on the same
+    # conditions; the mean and minimum are over both seeds' successes.
+    seeds = results["seeds"]
+    assert set(seeds) == {"sm-4ch"}
+    paper_seeds = seeds["sm-4ch"]["paper"]["seeds"]
+    assert [r["seed"] for r in paper_seeds] == [0, 1]
+    assert paper_seeds[0]["successes"] == paper["sm-4ch"]["total"]["successes"]
+    counts = [r["successes"] for r in paper_seeds]
+    assert seeds["sm-4ch"]["paper"]["mean"] == sum(counts) / 2
+    assert seeds["sm-4ch"]["paper"]["min"] == min(counts)
+    assert [r["trials"] for r in seeds["sm-4ch"]["heldout"]["seeds"]] == [1, 1]
+    config = json.loads((out / "models" / "sm-4ch-seed1" / "train_config.json").read_text())
+    assert config["train"]["seed"] == 1 and Path(config["data"]).name == "demos-4ch"
+    assert not (out / "models" / "ss-4ch-seed1").exists()
+    assert "sm-4ch-seed1" not in paper  # not a model of the tables above
+    # Rung 6: the same model judged with the torch backend beside the native one.
+    both = results["backends"]["paper"]["sm-4ch"]
+    assert both["native"] == paper["sm-4ch"]["total"] and both["torch"]["trials"] == 2
+    assert both["difference"] == both["torch"]["successes"] - both["native"]["successes"]
+    torch_eval = json.loads((out / "eval" / "sm-4ch-paper-torch" / "results.json").read_text())
+    assert torch_eval["backend"] == "torch"
+    assert "## Robust, not lucky: training seeds and backends" in report
+    assert "| SM-4CH | " + " / ".join(map(str, counts)) + " of 2 |" in report
     protocol = json.loads((out / "protocol.json").read_text())
     assert protocol["digest"] == load_protocol(mini["protocol"]).digest()
     assert "salad1.toml" in protocol["scenarios"]
@@ -173,6 +199,17 @@ def test_another_protocol_into_the_same_folder_is_refused(mini, tmp_path, capsys
         (lambda s: s.replace("[0.5]", "[]"), "dagger_betas must be a non-empty list"),
         (lambda s: s.replace('"salad1", "plate', '"nofood", "plate'), "nofood"),
         (lambda s: s.replace("[eval]", "[evaluate]"), "unknown key 'evaluate'"),
+        (lambda s: s.replace("extra_seeds = [1]", "extra_seeds = [0]"), "differ"),
+        (lambda s: s.replace("extra_seeds = [1]", "extra_seeds = [1, 1]"), "differ"),
+        (lambda s: s.replace("extra_seeds = [1]", "extra_seeds = [true]"), "extra_seeds"),
+        (
+            lambda s: s.replace('seed_models = ["sm-4ch"]', 'seed_models = ["sm-4ch+dagger1"]'),
+            "train.seed_models: no model 'sm-4ch+dagger1'",
+        ),
+        (
+            lambda s: s.replace('torch_models = ["sm-4ch"]', 'torch_models = ["sm-5ch"]'),
+            "eval.torch_models: no model 'sm-5ch'",
+        ),
     ],
 )
 def test_bad_protocols_get_one_line_and_exit_2(tmp_path, capsys, edit, message) -> None:
