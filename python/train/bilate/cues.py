@@ -18,6 +18,17 @@ WINDOW_MS = 200
 """Length of the window before the switch, and of the reference window before it [ms]."""
 
 
+def operator_switches(path: Path, n_samples: int) -> list[tuple[str, int]]:
+    """A demonstration's operator phase switches as (phase entered, 1 ms sample index),
+    those in the first 2 windows (400 ms) or past the last sample left out."""
+    out = []
+    for phase in read_world(path).phases:
+        i = round(phase.t_s * 1000.0)
+        if phase.actor == "operator" and 2 * WINDOW_MS <= i < n_samples:
+            out.append((phase.name, i))
+    return out
+
+
 def phase_cues(demos: Path, limit: int = 8) -> dict[str, dict]:
     """Per operator phase ("lift", ...): the number of switches measured and the median over
     demonstrations of the cue per joint, "dtheta_rad_s" and "tau_n_m" [3 each]; over up to
@@ -25,13 +36,10 @@ def phase_cues(demos: Path, limit: int = 8) -> dict[str, dict]:
     cues: dict[str, list[np.ndarray]] = {}
     for path in sorted(Path(demos).glob("*.mcap"))[:limit]:
         slave = np.asarray(read_trial(path).slave, dtype=np.float64)
-        for phase in read_world(path).phases:
-            i = round(phase.t_s * 1000.0)
-            if phase.actor != "operator" or i < 2 * WINDOW_MS or i >= len(slave):
-                continue
+        for name, i in operator_switches(path, len(slave)):
             ref = slave[i - 2 * WINDOW_MS : i - WINDOW_MS].mean(axis=0)
             cue = np.abs(slave[i - WINDOW_MS : i + 1] - ref).max(axis=0)
-            cues.setdefault(phase.name, []).append(cue)
+            cues.setdefault(name, []).append(cue)
     out = {}
     for name, rows in cues.items():
         med = np.median(np.stack(rows), axis=0)

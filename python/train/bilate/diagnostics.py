@@ -162,10 +162,13 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     (the model's validation trials first); beside it, under "copy", the same figures of
     `copy_prediction` on the same steps (a model worth having beats it); under "cues", the
     size of the events before each operator phase switch in the same demonstrations
-    (`bilate.cues.phase_cues`), to read against these errors."""
+    (`bilate.cues.phase_cues`), to read against these errors; under "transitions", per
+    operator phase, the model's and the copy's error on the steps whose input lies within
+    `cues.WINDOW_MS` of that phase's switches (the same switches the cues measure): where a
+    policy must change what it does, and where a copy is worst."""
     import json
 
-    from bilate.cues import phase_cues
+    from bilate.cues import WINDOW_MS, operator_switches, phase_cues
     from bilate.dataset_config import DatasetConfig
     from bilate.export import read_header
     from bilate.policy import make_policy
@@ -179,6 +182,7 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     val = split_trials(names, DatasetConfig(**config))
     files = sorted(Path(demos).glob("*.mcap"), key=lambda p: (p.name not in val, p.name))
     errs, copy_errs = [], []
+    near: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {}
     for path in files[:limit]:
         trial = read_trial(path)
         target = trial.slave if target_is_slave(policy.method) else trial.master
@@ -190,6 +194,14 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
         inputs = trial.slave[0 : STEPS_PER_PERIOD * n : STEPS_PER_PERIOD]
         copy = copy_prediction(policy.method, inputs)
         copy_errs.append((copy[:, :dims] - truth[:, :dims]) ** 2)
+        input_ms = STEPS_PER_PERIOD * np.arange(n)  # 1 ms samples
+        for name, at in operator_switches(path, trial.n_samples):
+            steps = np.abs(input_ms - at) <= WINDOW_MS
+            if not steps.any():
+                continue
+            model_sq, copy_sq = near.setdefault(name, ([], []))
+            model_sq.append(errs[-1][steps])
+            copy_sq.append(copy_errs[-1][steps])
 
     def groups(sq: list[np.ndarray]) -> dict:
         rms = np.sqrt(np.concatenate(sq).mean(axis=0))
@@ -203,6 +215,10 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
         **groups(errs),
         "copy": groups(copy_errs),
         "cues": phase_cues(demos, limit),
+        "transitions": {
+            name: {"switches": len(m), "model": groups(m), "copy": groups(c)}
+            for name, (m, c) in near.items()
+        },
     }
 
 

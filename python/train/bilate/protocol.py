@@ -230,18 +230,48 @@ def _check(p: Protocol, where: str) -> None:
             raise ProtocolError(f"{where}: {name}.conditions must be 'paper' or a list")
 
 
-def load_protocol(name_or_path: str | Path) -> Protocol:
-    """`quick`, `full` (files in `protocols/`) or the path of a protocol TOML file."""
+def _find(name_or_path: str | Path) -> Path:
     path = Path(name_or_path)
     if not path.suffix and not path.exists():
         path = protocols_dir() / f"{name_or_path}.toml"
     if not path.is_file():
         raise ProtocolError(f"protocol file {path} not found")
+    return path
+
+
+def _read(path: Path, seen: tuple[Path, ...] = ()) -> dict:
+    """The file's tables; with `base = "NAME"` (a protocol name or path), that protocol's
+    tables with this file's keys replacing theirs one by one (a table this file names
+    replaces only the keys it gives)."""
     where = str(path)
     try:
         data = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ProtocolError(f"{where}: not valid TOML: {exc}") from None
+    base = data.pop("base", None)
+    if base is None:
+        return data
+    if not isinstance(base, str) or not base:
+        raise ProtocolError(f"{where}: base must be a protocol name or path")
+    ref = Path(base)  # a name (protocols/NAME.toml) or a file beside this one
+    base_path = _find(path.parent / ref if ref.suffix and not ref.is_absolute() else ref)
+    base_path = base_path.resolve()
+    if base_path in seen or base_path == path.resolve():
+        raise ProtocolError(f"{where}: base '{base}' includes itself")
+    merged = _read(base_path, (*seen, path.resolve()))
+    for key, value in data.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = {**merged[key], **value}
+        else:
+            merged[key] = value
+    return merged
+
+
+def load_protocol(name_or_path: str | Path) -> Protocol:
+    """`quick`, `full` (files in `protocols/`) or the path of a protocol TOML file."""
+    path = _find(name_or_path)
+    where = str(path)
+    data = _read(path)
     allowed = {"name", "description", "collect", "train", "eval", "heldout"}
     for key in data:
         if key not in allowed:

@@ -287,6 +287,8 @@ def _findings_text(results: dict) -> list[str]:
                 out.append("  " + _vs_copy(ol))
             if ol.get("cues") and "tau_n_m" in ol:
                 out.append("  " + _cues_line(ol))
+            if ol.get("transitions"):
+                out.append("  " + _transitions_line(ol["transitions"]))
     return out
 
 
@@ -507,6 +509,27 @@ def _cues_line(ol: dict) -> str:
     return (
         "Cue before each operator phase switch (median largest |Δτs| per joint in the 200 ms "
         "before it, N m): " + "; ".join(parts) + f" — vs the model's τ RMS error {err} N m."
+    )
+
+
+def _transitions_line(transitions: dict) -> str:
+    """The model's teacher-forced error beside the copy's around each operator phase switch
+    (issue 14, rung 4: per channel and per phase transition)."""
+
+    def pair(t: dict, key: str) -> str:
+        m = "/".join(f"{v:.3f}" for v in t["model"][key])
+        c = "/".join(f"{v:.3f}" for v in t["copy"][key])
+        return f"{m} vs {c}"
+
+    parts = []
+    for name, t in transitions.items():
+        text = f"{name} ({t['switches']}): θ {pair(t, 'theta_rad')} rad"
+        if "tau_n_m" in t["model"]:
+            text += f", τ {pair(t, 'tau_n_m')} N m"
+        parts.append(text)
+    return (
+        "Around each operator phase switch (inputs within ±200 ms), model vs copy RMS per "
+        "joint: " + "; ".join(parts) + "."
     )
 
 

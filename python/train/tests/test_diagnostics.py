@@ -60,3 +60,11 @@ def test_open_loop_error_reports_the_copy_predictor_on_the_same_steps(tmp_path: 
     assert max(r["copy"]["theta_rad"]) < 0.02
     # An untrained (random) model is far worse than the copy: the comparison is informative.
     assert max(r["theta_rad"]) > max(r["copy"]["theta_rad"])
+    # Per operator phase switch (rung 4): the same phases the cues measure, each switch once
+    # in this one demonstration, the model and the copy on the same steps near it.
+    assert set(r["transitions"]) == set(r["cues"]) and r["transitions"]
+    for t in r["transitions"].values():
+        assert t["switches"] == 1
+        for key in ("theta_rad", "dtheta_rad_s", "tau_n_m"):
+            assert len(t["model"][key]) == len(t["copy"][key]) == 3
+        assert max(t["copy"]["theta_rad"]) < 0.05

@@ -241,6 +241,38 @@ def test_shipped_protocols_load_and_quick_is_smaller() -> None:
     assert full.digest() != quick.digest()
 
 
+def test_a_protocol_can_start_from_another_and_replace_keys(tmp_path, capsys) -> None:
+    from dataclasses import replace
+
+    # The shipped quick-seeds is quick with two more training seeds, nothing else.
+    quick, seeds = load_protocol("quick"), load_protocol("quick-seeds")
+    assert seeds.train == replace(quick.train, extra_seeds=(1, 2))
+    assert (seeds.collect, seeds.eval, seeds.heldout) == (quick.collect, quick.eval, quick.heldout)
+    assert seeds.digest() != quick.digest()
+    # A table named in the file replaces only the keys it gives; a base beside the file.
+    (tmp_path / "mini.toml").write_text(MINI)
+    (tmp_path / "child.toml").write_text('base = "mini.toml"\nname = "child"\n[eval]\ntrials = 3\n')
+    child = load_protocol(tmp_path / "child.toml")
+    assert child.name == "child" and child.eval.trials == 3
+    assert child.eval.conditions == ("salad1", "plate-high-pingpong")
+    assert child.train == load_protocol(tmp_path / "mini.toml").train
+    # A base that does not exist, or that comes back to the file, is refused in one line.
+    (tmp_path / "lost.toml").write_text('base = "nowhere"\n')
+    (tmp_path / "loop.toml").write_text('base = "loop.toml"\n')
+    for name, message in (("lost", "not found"), ("loop", "includes itself")):
+        code = main(
+            [
+                "experiment",
+                "--protocol",
+                str(tmp_path / f"{name}.toml"),
+                "--out",
+                str(tmp_path / "x"),
+            ]
+        )
+        err = capsys.readouterr().err
+        assert code == 2 and message in err and err.count("\n") == 1, err
+
+
 def test_cli_help_lists_experiment(capsys) -> None:
     with pytest.raises(SystemExit) as exc:
         main(["experiment", "--help"])
