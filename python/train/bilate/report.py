@@ -80,20 +80,35 @@ def seed_results(out: Path, protocol, specs) -> dict:
     return res
 
 
+def _verdicts(out: Path, name: str, label: str) -> dict[tuple[str, int], str] | None:
+    path = out / "eval" / f"{name}-{label}" / "results.json"
+    if not path.exists():
+        return None
+    return {
+        (r.condition, v.seed): "ok" if v.success else v.reason
+        for r in EvalResult.load(path).rows
+        for v in r.verdicts
+    }
+
+
 def backend_results(out: Path, protocol) -> dict:
-    """Issue 14, rung 6: the models evaluated with both backends, their totals and the
-    difference in successes (torch - native)."""
+    """Issue 14, rung 6: the models evaluated with both backends, their totals, the
+    difference in successes (torch - native) and how many trials changed verdict (a success
+    lost and one gained cancel in the difference, not here)."""
     res: dict = {}
     for label, es in (("paper", protocol.eval), ("heldout", protocol.heldout)):
         for name in es.torch_models if es else ():
             native, torch = _totals(out, name, label), _totals(out, name, f"{label}-torch")
-            if native is None or torch is None:
+            a, b = _verdicts(out, name, label), _verdicts(out, name, f"{label}-torch")
+            if native is None or torch is None or a is None or b is None:
                 continue
             res.setdefault(label, {})[name] = {
                 "native": native,
                 "torch": torch,
                 "difference": torch["successes"] - native["successes"],
                 "within": abs(torch["successes"] - native["successes"]) <= BACKEND_TOLERANCE,
+                "changed": sum(a[k] != b.get(k) for k in a),
+                "successes_changed": sum((a[k] == "ok") != (b.get(k) == "ok") for k in a),
             }
     return res
 

@@ -435,15 +435,16 @@ def _robust_text(results: dict) -> list[str]:
             "LSTM every table uses, whose verdicts do not depend on the CPU; torch: the "
             "trained module itself, which rounds as this CPU's kernels do):",
             "",
-            "| Model | native | torch | torch - native | within ±3 |",
-            "|---|---|---|---|---|",
+            "| Model | native | torch | torch - native | within ±3 | trials whose verdict "
+            "changed (of them, served ↔ not) |",
+            "|---|---|---|---|---|---|",
         ]
         for name, b in models.items():
             out.append(
                 f"| {_label(name)} | {b['native']['successes']}/{b['native']['trials']}"
                 f" | {b['torch']['successes']}/{b['torch']['trials']} | {b['difference']:+d} | "
                 + ("yes" if b["within"] else "**no**")
-                + " |"
+                + f" | {b['changed']} ({b['successes_changed']}) |"
             )
     return out
 

@@ -147,6 +147,7 @@ def test_outputs_have_the_papers_shape(mini) -> None:
     both = results["backends"]["paper"]["sm-4ch"]
     assert both["native"] == paper["sm-4ch"]["total"] and both["torch"]["trials"] == 2
     assert both["difference"] == both["torch"]["successes"] - both["native"]["successes"]
+    assert abs(both["difference"]) <= both["successes_changed"] <= both["changed"] <= 2
     torch_eval = json.loads((out / "eval" / "sm-4ch-paper-torch" / "results.json").read_text())
     assert torch_eval["backend"] == "torch"
     assert "## Robust, not lucky: training seeds and backends" in report
