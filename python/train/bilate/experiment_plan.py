@@ -108,20 +108,22 @@ def seed_specs(p: Protocol) -> list[ModelSpec]:
 
 
 def check_model_names(p: Protocol) -> None:
-    """The protocol's model lists name models it trains (ExperimentError naming the key)."""
-    names = [s.name for s in model_specs(p)]
-    lists = [("train.seed_models", p.train.seed_models)]
+    """The protocol's model lists name models it trains (ExperimentError naming the key);
+    `train.seed_models` only models that one training makes (not a dagger round)."""
+    specs = model_specs(p)
+    every = [s.name for s in specs]
+    single = [s.name for s in specs if s.remedy != "dagger"]
+    lists = [("train.seed_models", p.train.seed_models, single)]
     lists += [
-        (f"{label}.torch_models", es.torch_models)
+        (f"{label}.torch_models", es.torch_models, every)
         for label, es in (("eval", p.eval), ("heldout", p.heldout))
         if es is not None
     ]
-    for key, models in lists:
+    for key, models, allowed in lists:
         for m in models:
-            if m not in names or (key == "train.seed_models" and "+dagger" in m):
+            if m not in allowed:
                 raise ExperimentError(
-                    f"{p.source}: {key}: no model '{m}' to use here "
-                    f"(models: {', '.join(n for n in names if '+dagger' not in n)})"
+                    f"{p.source}: {key}: no model '{m}' to use here (models: {', '.join(allowed)})"
                 )
 
 
