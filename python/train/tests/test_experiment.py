@@ -151,6 +151,9 @@ def test_outputs_have_the_papers_shape(mini) -> None:
     torch_eval = json.loads((out / "eval" / "sm-4ch-paper-torch" / "results.json").read_text())
     assert torch_eval["backend"] == "torch"
     assert "## Robust, not lucky: training seeds and backends" in report
+    # Rung 4: the model's error beside the copy's around each operator phase switch.
+    transitions = results["models"]["sm-4ch"]["open_loop_rms"]["transitions"]
+    assert transitions and "Around each operator phase switch" in report
     assert "| SM-4CH | " + " / ".join(map(str, counts)) + " of 2 |" in report
     protocol = json.loads((out / "protocol.json").read_text())
     assert protocol["digest"] == load_protocol(mini["protocol"]).digest()
