@@ -430,7 +430,7 @@ def _robust_text(results: dict) -> list[str]:
     for label, models in backends.items():
         what = "the paper's conditions" if label == "paper" else "the held-out conditions"
         out += [
-            "",
+            *([""] if out[-1] else []),
             f"The same model judged with both policy backends on {what} (native: the Rust "
             "LSTM every table uses, whose verdicts do not depend on the CPU; torch: the "
             "trained module itself, which rounds as this CPU's kernels do):",
