@@ -94,10 +94,10 @@ class TrainSpec:
     dagger_patience: int = 8
     """Validation stopping of each dagger round's fine-tuning (0: off)."""
     extra_seeds: tuple[int, ...] = ()
-    """Training seeds beyond `seed` (issue 14, rung 6: robust, not lucky): the paper's three
-    models and every remedy but dagger are trained again with each, on the same
-    demonstrations, and evaluated on the paper's and the held-out conditions; the report
-    gives each method's mean and minimum over all seeds. Empty: `seed` alone."""
+    """Training seeds beyond `seed` (issue 14, rung 6: robust, not lucky): the models of
+    `seed_models` are trained again with each, on the same demonstrations with the same
+    settings, and evaluated on the paper's and the held-out conditions; the report gives
+    each model's mean and minimum over all seeds. Empty: `seed` alone."""
     seed_models: tuple[str, ...] = ()
     """The models (names of this experiment) that `extra_seeds` trains again; empty: every
     model but the dagger rounds."""
