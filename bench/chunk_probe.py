@@ -46,6 +46,7 @@ from bilate.evaluate import PAPER_CONDITIONS
 from bilate.export import load_model
 from bilate.methods import input_from_state
 from bilate.models import LstmModel, ModelConfig
+from bilate.policy import step_rows
 from bilate.train_config import TrainConfig
 from torch import nn
 
@@ -162,7 +163,6 @@ class EnsemblePolicy:
     def reset(self, n: int) -> None:
         self.n = n
         self.state = None
-        self.step = 0
         # past[j] = the chunk made j steps ago, [n, K, D] (denormalised).
         self.past: list[np.ndarray] = []
 
@@ -170,10 +170,7 @@ class EnsemblePolicy:
         s = np.asarray(slaves, dtype=np.float64)
         x = input_from_state(self.method, s)
         z = self.header.input_norm.normalize(x)
-        with torch.inference_mode():
-            xt = torch.from_numpy(np.ascontiguousarray(z[:, None, :], dtype=np.float32))
-            hidden, self.state = self.model.lstm(xt, self.state)
-            out = self.model.head(hidden)[:, 0].to(torch.float64).numpy()
+        out, self.state = step_rows(self.model, z, self.state, torch.device("cpu"))
         chunk = self.header.target_norm.denormalize(
             out.reshape(self.n * self.k, self.d)
         )
