@@ -16,7 +16,7 @@ head of K x D outputs: at step t, the targets of steps t, t+1, ..., t+K-1 (each 
 ms after its own input; past a sequence's end the last target is repeated: the demonstrations
 end at rest). With K = 1 it is REF_MODEL's own training, and the script checks that it gives
 REF_MODEL's weights bit for bit. FIELD=VALUE pairs replace `TrainConfig` fields (e.g.
-`epochs=200 patience=25 lr=0.003`: to validation-loss convergence). It writes OUT/chunk.pt.
+`epochs=200 patience=25 lr=0.003`: longer, with validation-loss stopping). It writes OUT/chunk.pt.
 
 `eval` runs the paper's 12 conditions x 5 trials (seeds as `bilate eval`), or the scenario
 files of CONDITIONS (comma-separated), 5 trials each from seed 5000 as the held-out set, with
@@ -60,9 +60,8 @@ class ChunkLstm(LstmModel):
     def __init__(self, config: ModelConfig, k: int) -> None:
         super().__init__(config)
         self.k = k
-        if (
-            k != 1
-        ):  # K = 1 keeps the base's head (and its draws from the seeded generator)
+        # K = 1 keeps the base's head (and its draws from the seeded generator).
+        if k != 1:
             self.head = nn.Linear(config.hidden_size, k * config.output_dim)
 
 
