@@ -36,9 +36,12 @@ class ModelSpec:
     data: str = ""
     """The demonstration set (folder demos-DATA): DATA_FOR[method] unless a remedy adds."""
     epochs: int | None = None
-    """Epochs when not the protocol's (dagger rounds: `dagger_epochs`)."""
+    """Epochs when not the protocol's (dagger rounds: `dagger_epochs`; long: `long_epochs`)."""
     patience: int | None = None
-    """Validation stopping when not the protocol's (dagger rounds: `dagger_patience`)."""
+    """Validation stopping when not the protocol's (dagger rounds: `dagger_patience`; long:
+    `long_patience`)."""
+    lr: float | None = None
+    """Adam learning rate when not the protocol's (the long remedy: `long_lr`)."""
     init: str | None = None
     """The model (a name of this experiment) whose weights and normalisation training starts
     from; None: fresh weights."""
@@ -78,12 +81,22 @@ def model_specs(p: Protocol) -> list[ModelSpec]:
                 )
                 previous = name
             continue
+        long = remedy == "long"
         for m in METHODS:
             noise = t.input_noise if noisy else 0.0
             mean_s = PERIOD_S if remedy in HOLD_MEAN_REMEDIES else 0.0
             specs.append(
                 ModelSpec(
-                    f"{m}+{remedy}", m, remedy, target, noise, DATA_FOR[m], target_mean_s=mean_s
+                    f"{m}+{remedy}",
+                    m,
+                    remedy,
+                    target,
+                    noise,
+                    DATA_FOR[m],
+                    epochs=t.long_epochs if long else None,
+                    patience=t.long_patience if long else None,
+                    lr=t.long_lr if long else None,
+                    target_mean_s=mean_s,
                 )
             )
     return specs
@@ -216,17 +229,18 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                     "target_mean_s": spec.target_mean_s,
                     "epochs": spec.epochs or p.train.epochs,
                     "patience": p.train.patience if spec.patience is None else spec.patience,
-                    "lr": p.train.lr,
+                    "lr": p.train.lr if spec.lr is None else spec.lr,
                     "seed": p.train.seed if spec.seed is None else spec.seed,
                     "val_fraction": p.train.val_fraction,
                     "data": str(out / f"demos-{spec.data}"),
                     "init": str(out / "models" / spec.init) if spec.init else "",
                 },
                 after=(data, *((f"train-{spec.init}",) if spec.init else ())),
-                # The dagger chain (the paper's SM-4CH, then each round) is the longest path.
-                # Other seeds' models last: the protocol's own results come first.
+                # The dagger chain (the paper's SM-4CH, then each round) is the longest path,
+                # the long remedy's trainings the longest jobs: both start first. Other
+                # seeds' models last: the protocol's own results come first.
                 priority=0
-                if spec.name == "sm-4ch" or spec.remedy == "dagger"
+                if spec.name == "sm-4ch" or spec.remedy in ("dagger", "long")
                 else (1 if spec.base is None else 2),
             )
         )

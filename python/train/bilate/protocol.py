@@ -23,6 +23,7 @@ REMEDIES: dict[str, tuple[str, bool]] = {
     "hold": ("absolute", False),
     "hold-noise": ("absolute", True),
     "dagger": ("absolute", False),
+    "long": ("absolute", False),
 }
 """Remedy name → (training target, input noise on): departures from the paper (DESIGN §5).
 The "hold" remedies (`HOLD_MEAN_REMEDIES`) train on the target's mean over the period the
@@ -36,6 +37,9 @@ drives the slave together with the operator, whose share of the command is
 `TrainSpec.dagger_betas[r - 1]`; every attempt is kept, the operator's master labelling every
 state the policy leads into; round r's model fine-tunes round r - 1's on the demonstrations
 plus all rounds so far.
+"long" is the paper's model trained longer (issue 14, rung 4: towards convergence), with
+`TrainSpec.long_epochs`, `long_patience` and `long_lr` instead of the protocol's epochs,
+patience and learning rate; nothing else differs.
 """
 
 HOLD_MEAN_REMEDIES = frozenset({"hold", "hold-noise"})
@@ -93,6 +97,14 @@ class TrainSpec:
     """Epochs of each dagger round's fine-tuning (from the previous round's weights)."""
     dagger_patience: int = 8
     """Validation stopping of each dagger round's fine-tuning (0: off)."""
+    long_epochs: int = 200
+    """Epochs of the "long" remedy (200 = 4000 passes, four times the paper's; chosen
+    from the validation loss of the demonstrations, which still falls at 50, not from an
+    evaluation)."""
+    long_patience: int = 25
+    """Validation stopping of the "long" remedy (0: off)."""
+    long_lr: float = 3e-3
+    """Adam learning rate of the "long" remedy (quick.toml's, chosen on validation loss)."""
     extra_seeds: tuple[int, ...] = ()
     """Training seeds beyond `seed` (issue 14, rung 6: robust, not lucky): the models of
     `seed_models` are trained again with each, on the same demonstrations with the same
@@ -196,6 +208,13 @@ def _check(p: Protocol, where: str) -> None:
             raise ProtocolError(
                 f"{where}: unknown remedy '{r}' (expected one of {', '.join(REMEDIES)})"
             )
+    positive("train.long_epochs", p.train.long_epochs)
+    lp = p.train.long_patience
+    if isinstance(lp, bool) or not isinstance(lp, int) or lp < 0:
+        raise ProtocolError(f"{where}: train.long_patience must be an integer >= 0")
+    llr = p.train.long_lr
+    if isinstance(llr, bool) or not isinstance(llr, int | float) or not 0 < llr < float("inf"):
+        raise ProtocolError(f"{where}: train.long_lr must be a positive number, got {llr!r}")
     positive("train.dagger_trials_per_food", p.train.dagger_trials_per_food)
     positive("train.dagger_epochs", p.train.dagger_epochs)
     dp = p.train.dagger_patience

@@ -338,6 +338,17 @@ def _diagnostics_text(results: dict) -> list[str]:
     return out
 
 
+def _long_text(results: dict) -> str:
+    """The long remedy's settings, from the protocol the results record."""
+    t = results["protocol"]["protocol"]["train"]
+    if "long_epochs" not in t:
+        return "more epochs"
+    return (
+        f"up to {t['long_epochs']} epochs, validation stopping after {t['long_patience']}, "
+        f"learning rate {t['long_lr']:g}"
+    )
+
+
 def _beyond_text(results: dict) -> list[str]:
     t = results["tables"]
     names = list(results["models"])
@@ -355,7 +366,8 @@ def _beyond_text(results: dict) -> list[str]:
         "operator, whose share of the command falls round by round "
         f"({_betas_text(results)}); every attempt is kept, the operator's master labelling "
         "every state the policy leads into, and round R fine-tunes round R - 1's model on the "
-        "demonstrations plus all rounds so far. Autoregressive training is not implemented.",
+        "demonstrations plus all rounds so far; `+long` is the paper's model trained longer "
+        f"({_long_text(results)}). Autoregressive training is not implemented.",
         "",
         *_models_table(t.get("paper", {}), names),
     ]

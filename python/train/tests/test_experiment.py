@@ -320,3 +320,31 @@ def test_the_hold_remedies_train_on_the_mean_over_the_outputs_hold(tmp_path) -> 
     jobs = {j.name: j for j in plan(p, tmp_path, repo_root() / "scenarios")}
     assert jobs["train-sm-wo-force+hold-noise"].args["target_mean_s"] == 0.02
     assert jobs["train-sm-4ch"].args["target_mean_s"] == 0.0
+
+
+def test_the_long_remedy_trains_the_papers_three_longer_and_nothing_else(tmp_path) -> None:
+    from dataclasses import replace
+
+    from bilate.experiment_plan import plan
+    from bilate.repo import repo_root
+
+    full = load_protocol("full")
+    assert "long" in full.train.remedies
+    p = replace(full, train=replace(full.train, remedies=("long",), extra_seeds=()))
+    jobs = {j.name: j.args for j in plan(p, tmp_path, repo_root() / "scenarios")}
+    t = p.train
+    for m in ("sm-4ch", "ss-4ch", "sm-wo-force"):  # all three methods, one change
+        long, paper = jobs[f"train-{m}+long"], jobs[f"train-{m}"]
+        assert (long["epochs"], long["patience"], long["lr"]) == (
+            t.long_epochs,
+            t.long_patience,
+            t.long_lr,
+        )
+        assert (paper["epochs"], paper["patience"], paper["lr"]) == (t.epochs, t.patience, t.lr)
+        assert (long["epochs"], long["lr"]) != (paper["epochs"], paper["lr"])
+        differ = {k for k in long if long[k] != paper[k]}
+        assert differ == {"epochs", "patience", "lr"}, differ
+    bad = tmp_path / "bad.toml"
+    bad.write_text(MINI.replace("epochs = 1", "epochs = 1\nlong_lr = -1"))
+    with pytest.raises(ProtocolError, match=r"train\.long_lr must be a positive number"):
+        load_protocol(bad)
