@@ -155,16 +155,33 @@ def collect_results(out: Path, protocol, record: dict, specs, summaries: dict) -
     }
 
 
+def _ordering(rate: dict[str, float]) -> dict[str, bool]:
+    """The paper's claims for one set of the three methods' rates."""
+    first = rate["sm-4ch"] > max(rate["ss-4ch"], rate["sm-wo-force"])
+    lowest = rate["ss-4ch"] < min(rate["sm-4ch"], rate["sm-wo-force"])
+    return {
+        "sm4ch_at_least_90": rate["sm-4ch"] >= 0.9,
+        "sm4ch_first": first,
+        "ss4ch_lowest": lowest,
+        "ordering_reproduced": first and lowest,
+    }
+
+
 def findings(results: dict) -> dict:
     """Computed comparisons with the paper's claims."""
     paper = results["tables"].get("paper", {})
     rate = {m: paper[m]["total"]["rate"] for m in METHOD_ORDER if m in paper}
     f: dict = {"rates": rate}
     if len(rate) == 3:
-        f["sm4ch_at_least_90"] = rate["sm-4ch"] >= 0.9
-        f["sm4ch_first"] = rate["sm-4ch"] > max(rate["ss-4ch"], rate["sm-wo-force"])
-        f["ss4ch_lowest"] = rate["ss-4ch"] < min(rate["sm-4ch"], rate["sm-wo-force"])
-        f["ordering_reproduced"] = f["sm4ch_first"] and f["ss4ch_lowest"]
+        f.update(_ordering(rate))
+    # Issue 14, rung 5: a labelled variant applied identically to all three methods may
+    # carry the claim beside the paper-faithful rows; each such variant, judged the same way.
+    variants = sorted({n.partition("+")[2] for n in paper if "+" in n})
+    f["variants"] = {}
+    for v in variants:
+        vr = {m: paper[f"{m}+{v}"]["total"]["rate"] for m in METHOD_ORDER if f"{m}+{v}" in paper}
+        if len(vr) == 3:
+            f["variants"][v] = {"rates": vr, **_ordering(vr)}
     same = results["diagnostics"].get("replay-same-4ch-20ms")
     if same:
         f["replay_same_4ch"] = same["total"]["rate"]

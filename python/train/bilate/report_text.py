@@ -240,6 +240,19 @@ def _findings_text(results: dict) -> list[str]:
             else " SM-4CH misses the 90 % target."
         )
     )
+    for v, vf in f.get("variants", {}).items():
+        vr = vf["rates"]
+        out.append(
+            f"- Labelled variant `+{v}`, applied identically to all three methods (section "
+            f'"Beyond the paper"): SM-4CH {_pct(vr["sm-4ch"])}, SS-4CH {_pct(vr["ss-4ch"])}, '
+            f"SM-w/o-Force {_pct(vr['sm-wo-force'])}; the paper's ordering is "
+            + ("reproduced" if vf["ordering_reproduced"] else "**not** reproduced")
+            + (
+                ", and SM-4CH reaches the 90 % target."
+                if vf["sm4ch_at_least_90"]
+                else "; SM-4CH misses the 90 % target."
+            )
+        )
     if "replay_same_4ch" in f:
         out.append(
             f"- Replaying the recorded masters as commands (same partner, 20 ms hold and "

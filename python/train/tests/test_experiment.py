@@ -348,3 +348,29 @@ def test_the_long_remedy_trains_the_papers_three_longer_and_nothing_else(tmp_pat
     bad.write_text(MINI.replace("epochs = 1", "epochs = 1\nlong_lr = -1"))
     with pytest.raises(ProtocolError, match=r"train\.long_lr must be a positive number"):
         load_protocol(bad)
+
+
+def test_a_variant_of_all_three_methods_is_judged_like_the_papers_three() -> None:
+    from bilate.report import findings
+    from bilate.report_text import _findings_text
+
+    def row(k: int) -> dict:
+        return {"total": {"successes": k, "trials": 60, "rate": k / 60}}
+
+    counts = {"sm-4ch": 22, "ss-4ch": 26, "sm-wo-force": 0}  # the paper's: SS-4CH first
+    counts |= {"sm-4ch+long": 24, "ss-4ch+long": 0, "sm-wo-force+long": 2}
+    counts |= {"sm-4ch+dagger1": 30}  # one method only: not a variant of all three
+    results = {
+        "tables": {"paper": {n: row(k) for n, k in counts.items()}},
+        "diagnostics": {},
+        "models": {},
+    }
+    f = findings(results)
+    assert not f["ordering_reproduced"]
+    assert set(f["variants"]) == {"long"}
+    long = f["variants"]["long"]
+    assert long["ordering_reproduced"] and long["sm4ch_first"] and long["ss4ch_lowest"]
+    assert not long["sm4ch_at_least_90"]
+    text = "\n".join(_findings_text({**results, "findings": f}))
+    assert "`+long`" in text and "SM-4CH 40.0 %" in text and "ordering is reproduced" in text
+    assert "+dagger1" not in text
