@@ -98,9 +98,10 @@ class TrainSpec:
     dagger_patience: int = 8
     """Validation stopping of each dagger round's fine-tuning (0: off)."""
     long_epochs: int = 200
-    """Epochs of the "long" remedy (200 = 4000 passes, four times the paper's; chosen
-    from the validation loss of the demonstrations, which still falls at 50, not from an
-    evaluation)."""
+    """Epochs of the "long" remedy (200 = 4000 passes, four times the paper's): set from the
+    validation loss of the demonstrations, which still falls at 50, before any evaluation of
+    it; adopting the remedy came after a probe's evaluation, so it stays a labelled variant
+    beside the paper's rows (docs/experiment.md)."""
     long_patience: int = 25
     """Validation stopping of the "long" remedy (0: off)."""
     long_lr: float = 3e-3
@@ -187,39 +188,36 @@ def _table(cls: type, data: Any, where: str) -> Any:
 
 
 def _check(p: Protocol, where: str) -> None:
+    def integer(name: str, value: Any, least: int) -> None:
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise ProtocolError(f"{where}: {name} must be an integer >= {least}, got {value!r}")
+
     def positive(name: str, value: Any) -> None:
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ProtocolError(f"{where}: {name} must be an integer >= 1, got {value!r}")
+        integer(name, value, 1)
+
+    def rate(name: str, value: Any) -> None:
+        number = not isinstance(value, bool) and isinstance(value, int | float)
+        if not (number and 0 < value < float("inf")):
+            raise ProtocolError(f"{where}: {name} must be a positive number, got {value!r}")
 
     positive("collect.trials_per_food", p.collect.trials_per_food)
     positive("collect.max_attempts_per_food", p.collect.max_attempts_per_food)
     if p.collect.max_attempts_per_food < p.collect.trials_per_food:
         raise ProtocolError(f"{where}: collect.max_attempts_per_food < trials_per_food")
     positive("train.epochs", p.train.epochs)
-    if isinstance(p.train.patience, bool) or not isinstance(p.train.patience, int):
-        raise ProtocolError(f"{where}: train.patience must be an integer >= 0")
-    if p.train.patience < 0:
-        raise ProtocolError(f"{where}: train.patience must be an integer >= 0")
-    lr = p.train.lr
-    if isinstance(lr, bool) or not isinstance(lr, int | float) or not 0 < lr < float("inf"):
-        raise ProtocolError(f"{where}: train.lr must be a positive number, got {lr!r}")
+    integer("train.patience", p.train.patience, 0)
+    rate("train.lr", p.train.lr)
     for r in p.train.remedies:
         if r not in REMEDIES:
             raise ProtocolError(
                 f"{where}: unknown remedy '{r}' (expected one of {', '.join(REMEDIES)})"
             )
     positive("train.long_epochs", p.train.long_epochs)
-    lp = p.train.long_patience
-    if isinstance(lp, bool) or not isinstance(lp, int) or lp < 0:
-        raise ProtocolError(f"{where}: train.long_patience must be an integer >= 0")
-    llr = p.train.long_lr
-    if isinstance(llr, bool) or not isinstance(llr, int | float) or not 0 < llr < float("inf"):
-        raise ProtocolError(f"{where}: train.long_lr must be a positive number, got {llr!r}")
+    integer("train.long_patience", p.train.long_patience, 0)
+    rate("train.long_lr", p.train.long_lr)
     positive("train.dagger_trials_per_food", p.train.dagger_trials_per_food)
     positive("train.dagger_epochs", p.train.dagger_epochs)
-    dp = p.train.dagger_patience
-    if isinstance(dp, bool) or not isinstance(dp, int) or dp < 0:
-        raise ProtocolError(f"{where}: train.dagger_patience must be an integer >= 0")
+    integer("train.dagger_patience", p.train.dagger_patience, 0)
     betas = p.train.dagger_betas
     if not isinstance(betas, tuple) or not betas:
         raise ProtocolError(f"{where}: train.dagger_betas must be a non-empty list")

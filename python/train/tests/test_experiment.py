@@ -245,6 +245,34 @@ def test_shipped_protocols_load_and_quick_is_smaller() -> None:
     assert full.digest() != quick.digest()
 
 
+def test_the_remedies_study_is_the_full_protocol_with_the_dropped_remedies(tmp_path) -> None:
+    from dataclasses import replace
+
+    from bilate.experiment_plan import plan
+    from bilate.repo import repo_root
+
+    full, study = load_protocol("full"), load_protocol("remedies")
+    # The variant that may carry the claim and its seeds in the full protocol; the remedies
+    # measured and dropped in the study, trained from the same demonstrations and settings.
+    assert "long" in full.train.remedies and not {"residual", "noise", "dagger"} & set(
+        full.train.remedies
+    )
+    assert {f"{m}+long" for m in ("sm-4ch", "ss-4ch", "sm-wo-force")} <= set(full.train.seed_models)
+    assert {"residual", "noise", "dagger"} <= set(study.train.remedies)
+    assert study.collect == full.collect and study.heldout == full.heldout
+    assert study.eval == replace(full.eval, torch_models=())
+    kept = ("remedies", "extra_seeds", "seed_models")
+    assert replace(study.train, **{k: getattr(full.train, k) for k in kept}) == full.train
+    # So every job the two share has the same arguments: the study's paper models are the
+    # full protocol's.
+    sc = repo_root() / "scenarios"
+    a = {j.name: j.args for j in plan(full, tmp_path, sc)}
+    b = {j.name: j.args for j in plan(study, tmp_path, sc)}
+    shared = set(a) & set(b)
+    assert {"train-sm-4ch", "train-ss-4ch", "train-sm-wo-force", "collect-possym"} <= shared
+    assert all(a[n] == b[n] for n in shared)
+
+
 def test_a_protocol_can_start_from_another_and_replace_keys(tmp_path, capsys) -> None:
     from dataclasses import replace
 
