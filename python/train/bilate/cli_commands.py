@@ -184,7 +184,17 @@ def run_collect(args: argparse.Namespace) -> int:
 
 # eval --------------------------------------------------------------------------------------
 
-EVAL_FIELDS = ("model", "conditions", "trials", "seed", "out", "backend", "timing", "batch")
+EVAL_FIELDS = (
+    "model",
+    "conditions",
+    "trials",
+    "seed",
+    "seed_stride",
+    "out",
+    "backend",
+    "timing",
+    "batch",
+)
 
 
 def eval_options(parser: argparse.ArgumentParser) -> None:

@@ -50,7 +50,12 @@ class EvalConfig:
     trials: int = 5
     """Trials per condition (paper: 5)."""
     seed: int = 1000
-    """First seed; condition i uses seeds `seed + 100 i + k` (disjoint from collection's)."""
+    """First seed; condition i uses seeds `seed + seed_stride i + k` (disjoint from the
+    collection's with the defaults)."""
+    seed_stride: int = 100
+    """Seeds from one condition's first to the next's; with `seed` 0 and 1000 the trained foods
+    (`--conditions` salad1, salad2, pasta, orange) meet the partners of their demonstrations
+    (`bilate collect`: food i, seeds 1000 i + k)."""
     scenarios: Path = field(default_factory=default_scenarios)
     """Folder of the paper's scenario files."""
     backend: str = "native"
@@ -65,6 +70,11 @@ class EvalConfig:
     def __post_init__(self) -> None:
         if self.trials < 1:
             raise EvalError(f"trials must be at least 1, got {self.trials}")
+        if self.seed_stride < self.trials:
+            raise EvalError(
+                f"seed_stride must be at least trials ({self.trials}), got {self.seed_stride}:"
+                " two conditions would share seeds"
+            )
         if self.backend not in BACKENDS:
             raise EvalError(f"unknown backend '{self.backend}' (expected {' or '.join(BACKENDS)})")
         if self.batch < 1:
@@ -121,6 +131,15 @@ def batch_policy(model: Path, backend: str, timing: str) -> Callable[[int], obje
     return lambda n: [adapter(timing, make) for _ in range(n)]
 
 
+def trial_seeds(config: EvalConfig, conditions: list) -> list[tuple[int, str, int]]:
+    """(condition index, scenario file, seed) of every trial, condition by condition."""
+    return [
+        (i, str(path), config.seed + config.seed_stride * i + k)
+        for i, (_, path) in enumerate(conditions)
+        for k in range(config.trials)
+    ]
+
+
 def evaluate(config: EvalConfig, progress: bool = True) -> EvalResult:
     """Runs every trial of every condition; writes OUT/results.json and OUT/table.md."""
     import bilate_sim
@@ -134,11 +153,7 @@ def evaluate(config: EvalConfig, progress: bool = True) -> EvalResult:
         torch.set_num_threads(1)  # small batched steps: threads only add latency
     conditions = config.condition_list()
     method = read_header(config.model).method
-    trials = [
-        (i, str(path), config.seed + 100 * i + k)
-        for i, (_, path) in enumerate(conditions)
-        for k in range(config.trials)
-    ]
+    trials = trial_seeds(config, conditions)
     # Loaded before anything is shown or run: a model the backend cannot run is one line.
     policies_for = batch_policy(config.model, config.backend, config.timing)
     bar = tqdm(total=len(trials), desc=f"eval {method}", unit="trial", disable=not progress)
@@ -173,6 +188,7 @@ def evaluate(config: EvalConfig, progress: bool = True) -> EvalResult:
         timing=config.timing,
         rows=rows,
         total=Total.of(rows),
+        seed_stride=config.seed_stride,
     )
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)

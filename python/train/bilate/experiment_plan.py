@@ -129,7 +129,7 @@ def check_model_names(p: Protocol) -> None:
     lists = [("train.seed_models", p.train.seed_models, single)]
     lists += [
         (f"{label}.torch_models", es.torch_models, every)
-        for label, es in (("eval", p.eval), ("heldout", p.heldout))
+        for label, es in (("eval", p.eval), ("heldout", p.heldout), ("own", p.own))
         if es is not None
     ]
     for key, models, allowed in lists:
@@ -174,6 +174,7 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
         )
     paper = conditions(p.eval, scenarios)
     heldout = conditions(p.heldout, scenarios) if p.heldout else []
+    own = conditions(p.own, scenarios) if p.own else []
     if "dagger" in p.train.remedies:
         # DAgger (issue 14): round r's collection runs round r - 1's model with the operator
         # (share dagger_betas[r - 1]) and keeps every attempt; the merge is the demonstrations
@@ -248,6 +249,8 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
         evals = [("paper", p.eval, paper, "native", "zoh")]
         if heldout:
             evals.append(("heldout", p.heldout, heldout, "native", "zoh"))
+        if own:  # issue 14, rung 4: the trained foods on their demonstrations' partners
+            evals.append(("own", p.own, own, "native", "zoh"))
         for label, es, conds in (("paper", p.eval, paper), ("heldout", p.heldout, heldout)):
             if es is not None and spec.name in es.torch_models:
                 evals.append((f"{label}-torch", es, conds, "torch", "zoh"))
@@ -269,6 +272,7 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                         else ",".join(path for _, path in conds),
                         "trials": es.trials,
                         "seed": es.seed,
+                        "seed_stride": es.seed_stride,
                         "scenarios": sc,
                         "backend": backend,
                         "timing": timing,

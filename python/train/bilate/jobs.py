@@ -160,6 +160,7 @@ def run_job(job: Job) -> dict:
                 conditions=a["conditions"],
                 trials=a["trials"],
                 seed=a["seed"],
+                seed_stride=a["seed_stride"],
                 scenarios=Path(a["scenarios"]),
                 backend=a["backend"],
                 timing=a["timing"],

@@ -125,7 +125,9 @@ class EvalSpec:
     trials: int = 5
     """Trials per condition."""
     seed: int = 1000
-    """First seed (condition i uses seed + 100 i + k)."""
+    """First seed (condition i uses seed + seed_stride i + k)."""
+    seed_stride: int = 100
+    """Seeds from one condition's first to the next's (at least `trials`)."""
     torch_models: tuple[str, ...] = ()
     """Models (names of this experiment, e.g. "sm-4ch") evaluated on these conditions with
     the torch backend too, beside the native one every model is judged with (issue 14,
@@ -149,6 +151,10 @@ class Protocol:
     """The paper's conditions."""
     heldout: EvalSpec | None
     """Conditions of our own beyond the paper (None: none)."""
+    own: EvalSpec | None = None
+    """The trained foods on their demonstrations' own partners (issue 14, rung 4): with
+    `seed` = `collect.seed` and `seed_stride` 1000, trial k of food i meets the partner of
+    the collection's attempt k (`bilate collect`: seeds seed + 1000 i + k). None: none."""
     source: str = ""
     """The file it was read from."""
 
@@ -236,10 +242,11 @@ def _check(p: Protocol, where: str) -> None:
     sm = p.train.seed_models
     if not isinstance(sm, tuple) or any(not isinstance(m, str) or not m for m in sm):
         raise ProtocolError(f"{where}: train.seed_models must be a list of model names")
-    for name, spec in (("eval", p.eval), ("heldout", p.heldout)):
+    for name, spec in (("eval", p.eval), ("heldout", p.heldout), ("own", p.own)):
         if spec is None:
             continue
         positive(f"{name}.trials", spec.trials)
+        integer(f"{name}.seed_stride", spec.seed_stride, max(spec.trials, 1))
         tm = spec.torch_models
         if not isinstance(tm, tuple) or any(not isinstance(m, str) or not m for m in tm):
             raise ProtocolError(f"{where}: {name}.torch_models must be a list of model names")
@@ -289,14 +296,14 @@ def load_protocol(name_or_path: str | Path) -> Protocol:
     path = _find(name_or_path)
     where = str(path)
     data = _read(path)
-    allowed = {"name", "description", "collect", "train", "eval", "heldout"}
+    allowed = {"name", "description", "collect", "train", "eval", "heldout", "own"}
     for key in data:
         if key not in allowed:
             raise ProtocolError(f"{where}: unknown key '{key}'")
     for key in ("name", "collect", "train", "eval"):
         if key not in data:
             raise ProtocolError(f"{where}: missing '{key}'")
-    heldout = data.get("heldout")
+    heldout, own = data.get("heldout"), data.get("own")
     p = Protocol(
         name=str(data["name"]),
         description=str(data.get("description", "")),
@@ -304,6 +311,7 @@ def load_protocol(name_or_path: str | Path) -> Protocol:
         train=_table(TrainSpec, data["train"], f"{where} [train]"),
         eval=_table(EvalSpec, data["eval"], f"{where} [eval]"),
         heldout=None if heldout is None else _table(EvalSpec, heldout, f"{where} [heldout]"),
+        own=None if own is None else _table(EvalSpec, own, f"{where} [own]"),
         source=where,
     )
     _check(p, where)

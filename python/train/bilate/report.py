@@ -65,7 +65,7 @@ def seed_results(out: Path, protocol, specs) -> dict:
         if spec.name not in bases:
             continue
         per: dict = {}
-        for label in ("paper", "heldout"):
+        for label in ("paper", "heldout", "own"):
             rows = []
             for s in (protocol.train.seed, *seeds):
                 name = spec.name if s == protocol.train.seed else seed_name(spec.name, s)
@@ -117,7 +117,7 @@ def collect_results(out: Path, protocol, record: dict, specs, summaries: dict) -
     """results.json's content from the stage outputs."""
     tables: dict[str, dict] = {}
     for spec in specs:
-        for label in ("paper", "heldout", "paper-interp", "paper-interleaved"):
+        for label in ("paper", "heldout", "own", "paper-interp", "paper-interleaved"):
             path = out / "eval" / f"{spec.name}-{label}" / "results.json"
             if path.exists():
                 tables.setdefault(label, {})[spec.name] = _table(EvalResult.load(path))

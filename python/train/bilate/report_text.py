@@ -13,6 +13,9 @@ from pathlib import Path
 from bilate.methods import LABELS
 from bilate.paper import METHOD_ORDER, TABLE_III, paper_total
 
+OWN_TARGET = 0.9
+"""Issue 14, rung 4: the share of own-partner trials SM-4CH is to serve."""
+
 
 def _cell(row: dict) -> str:
     return f"{100 * row['successes'] / row['trials']:.0f} ({row['successes']}/{row['trials']})"
@@ -412,7 +415,29 @@ def _beyond_text(results: dict) -> list[str]:
             "",
             *_models_table(t["heldout"], names),
         ]
+    if "own" in t:
+        out += ["", *_own_text(t["own"], names)]
     return out
+
+
+def _own_text(own: dict, names: list[str]) -> list[str]:
+    """Issue 14, rung 4: the trained foods on their demonstrations' own partners."""
+    lines = [
+        "Own partners (issue 14, rung 4): the trained foods on the partners of their "
+        "demonstrations (the collection's first seeds of each food), the closed loop that "
+        "should come closest to what the models were shown:",
+        "",
+        *_models_table(own, names),
+        "",
+    ]
+    for n in (n for n in names if n in own and n.startswith("sm-4ch")):
+        tot = own[n]["total"]
+        met = "meets" if tot["rate"] >= OWN_TARGET else "misses"
+        lines.append(
+            f"- {_label(n)}: {tot['successes']} of {tot['trials']} "
+            f"({100 * tot['rate']:.1f} %); it {met} the rung's {100 * OWN_TARGET:.0f} %."
+        )
+    return lines
 
 
 def _label(name: str) -> str:
@@ -444,11 +469,11 @@ def _robust_text(results: dict) -> list[str]:
             " (the first is the model of every table above):",
             "",
             "| Model | paper, per seed | paper mean / min | held-out, per seed "
-            "| held-out mean / min |",
-            "|---|---|---|---|---|",
+            "| held-out mean / min | own partners, per seed | own mean / min |",
+            "|---|---|---|---|---|---|---|",
         ]
         for name, per in seeds.items():
-            cells = _seed_cells(per.get("paper")) + _seed_cells(per.get("heldout"))
+            cells = [c for k in ("paper", "heldout", "own") for c in _seed_cells(per.get(k))]
             out.append(f"| {_label(name)} | " + " | ".join(cells) + " |")
         findings = _seed_findings(seeds)
         out += ["", *findings] if findings else []

@@ -188,7 +188,7 @@ class EvalResult:
     trials_per_condition: int
     """Trials per condition."""
     seed: int
-    """First seed; condition i used seeds `seed + 100 i + k`."""
+    """First seed; condition i used seeds `seed + seed_stride i + k`."""
     backend: str | None
     """Policy implementation ("native" or "torch"); None in a file that did not say."""
     timing: str | None
@@ -197,6 +197,8 @@ class EvalResult:
     """One per condition, in the configured order."""
     total: Total
     """The sum over `rows`."""
+    seed_stride: int = 100
+    """Seeds between one condition's first and the next's (100; a file that did not say)."""
 
     def to_json(self) -> dict[str, Any]:
         """results.json's content."""
@@ -207,6 +209,8 @@ class EvalResult:
             "trials_per_condition": self.trials_per_condition,
             "seed": self.seed,
         }
+        if self.seed_stride != 100:  # files of the default stride stay as they were
+            out["seed_stride"] = self.seed_stride
         for key in ("backend", "timing"):
             if getattr(self, key) is not None:
                 out[key] = getattr(self, key)
@@ -227,6 +231,7 @@ class EvalResult:
             timing=data.get("timing"),
             rows=[ConditionResult.from_json(r) for r in data["rows"]],
             total=Total.from_json(data["total"]),
+            seed_stride=data.get("seed_stride", 100),
         )
 
     def write(self, path: Path) -> None:

@@ -107,3 +107,28 @@ def test_the_torch_backend_is_an_option_and_says_so(tiny_model: Path, tmp_path: 
     assert EvalConfig(model=tiny_model, out=tmp_path).backend == "native", "the default"
     with pytest.raises(EvalError, match="unknown backend 'onnx'"):
         EvalConfig(model=tiny_model, out=tmp_path, backend="onnx")
+
+
+def test_the_seed_stride_places_each_conditions_seeds(tiny_model: Path, tmp_path: Path):
+    """`--seed 0 --seed-stride 1000` gives food i the collection's seeds 1000 i + k (the
+    demonstrations' own partners); the stride is recorded, and a file without it reads as 100."""
+    from bilate.collect import default_scenarios
+
+    sc = default_scenarios()
+    files = f"{sc / 'salad1.toml'},{sc / 'pasta.toml'}"
+    cfg = EvalConfig(
+        model=tiny_model, out=tmp_path / "o", conditions=files, trials=2, seed=0, seed_stride=1000
+    )
+    res = evaluate(cfg, progress=False)
+    assert [[v.seed for v in r.verdicts] for r in res.rows] == [[0, 1], [1000, 1001]]
+    saved = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert saved["seed_stride"] == 1000 and EvalResult.from_json(saved) == res
+    saved.pop("seed_stride")
+    assert EvalResult.from_json(saved).seed_stride == 100, "a file from before the stride"
+    with pytest.raises(EvalError, match=r"seed_stride must be at least trials \(5\), got 3"):
+        EvalConfig(model=tiny_model, out=tmp_path, trials=5, seed_stride=3)
+    argv = [sys.executable, "-m", "bilate.cli", "eval", "--model", str(tiny_model)]
+    argv += ["--out", str(tmp_path / "c"), "--trials", "5", "--seed-stride", "2"]
+    done = subprocess.run(argv, capture_output=True, text=True, check=False)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert "seed_stride" in done.stderr and not (tmp_path / "c").exists()

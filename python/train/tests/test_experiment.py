@@ -37,6 +37,11 @@ torch_models = ["sm-4ch"]
 conditions = ["pushback-salad1"]
 trials = 1
 seed = 5000
+[own]
+conditions = ["salad1", "salad2"]
+trials = 1
+seed = 0
+seed_stride = 1000
 """
 
 DETERMINED = ("tables", "diagnostics", "demonstrations", "findings", "seeds")
@@ -139,6 +144,19 @@ def test_outputs_have_the_papers_shape(mini) -> None:
     assert seeds["sm-4ch"]["paper"]["mean"] == sum(counts) / 2
     assert seeds["sm-4ch"]["paper"]["min"] == min(counts)
     assert [r["trials"] for r in seeds["sm-4ch"]["heldout"]["seeds"]] == [1, 1]
+    assert [r["trials"] for r in seeds["sm-4ch"]["own"]["seeds"]] == [2, 2]
+    # Rung 4: the trained foods on their demonstrations' partners — trial k of food i has
+    # the seed of the collection's attempt k (seed + 1000 i + k), for every model.
+    own = results["tables"]["own"]
+    assert set(own) == set(paper)
+    for table in own.values():
+        rows = table["rows"]
+        assert [r["condition"] for r in rows] == ["salad1", "salad2"]
+        assert [[s for s, _ in r["verdicts"]] for r in rows] == [[0], [1000]]
+    for i, food in enumerate(("salad1", "salad2")):  # the collection's seeds of each food
+        demo_seeds = [int(f.stem.rsplit("-", 1)[1]) for f in (out / "demos-4ch").glob(f"{food}-*")]
+        assert demo_seeds and all(1000 * i <= s < 1000 * i + 30 for s in demo_seeds)
+    assert "Own partners (issue 14, rung 4)" in report and "own partners, per seed" in report
     config = json.loads((out / "models" / "sm-4ch-seed1" / "train_config.json").read_text())
     assert config["train"]["seed"] == 1 and Path(config["data"]).name == "demos-4ch"
     assert not (out / "models" / "ss-4ch-seed1").exists()
@@ -206,6 +224,11 @@ def test_another_protocol_into_the_same_folder_is_refused(mini, tmp_path, capsys
         (lambda s: s.replace("extra_seeds = [1]", "extra_seeds = [0]"), "differ"),
         (lambda s: s.replace("extra_seeds = [1]", "extra_seeds = [1, 1]"), "differ"),
         (lambda s: s.replace("extra_seeds = [1]", "extra_seeds = [true]"), "extra_seeds"),
+        (
+            lambda s: s.replace("seed_stride = 1000", "seed_stride = 0"),
+            "own.seed_stride must be an integer >= 1, got 0",
+        ),
+        (lambda s: s.replace("[own]", "[own]\nseeds = 3"), "[own]: unknown key 'seeds'"),
         (
             lambda s: s.replace('seed_models = ["sm-4ch"]', 'seed_models = ["sm-4ch+dagger1"]'),
             "train.seed_models: no model 'sm-4ch+dagger1'",
