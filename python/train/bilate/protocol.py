@@ -206,13 +206,34 @@ def _check(p: Protocol, where: str) -> None:
         if not (number and 0 < value < float("inf")):
             raise ProtocolError(f"{where}: {name} must be a positive number, got {value!r}")
 
+    def share(name: str, value: Any, low: float, high: float) -> None:
+        number = not isinstance(value, bool) and isinstance(value, int | float)
+        if not (number and low <= value < high):
+            raise ProtocolError(
+                f"{where}: {name} must be a number in [{low:g}, {high:g}), got {value!r}"
+            )
+
     positive("collect.trials_per_food", p.collect.trials_per_food)
     positive("collect.max_attempts_per_food", p.collect.max_attempts_per_food)
     if p.collect.max_attempts_per_food < p.collect.trials_per_food:
         raise ProtocolError(f"{where}: collect.max_attempts_per_food < trials_per_food")
+    integer("collect.seed", p.collect.seed, 0)
     positive("train.epochs", p.train.epochs)
     integer("train.patience", p.train.patience, 0)
     rate("train.lr", p.train.lr)
+    integer("train.seed", p.train.seed, 0)
+    share("train.val_fraction", p.train.val_fraction, 0.0, 1.0)
+    share("train.input_noise", p.train.input_noise, 0.0, float("inf"))
+    t = p.train
+    stopping = (
+        t.patience
+        or ("long" in t.remedies and t.long_patience)
+        or ("dagger" in t.remedies and t.dagger_patience)
+    )
+    if stopping and p.train.val_fraction == 0:
+        raise ProtocolError(
+            f"{where}: validation stopping (a patience) needs train.val_fraction > 0"
+        )
     for r in p.train.remedies:
         if r not in REMEDIES:
             raise ProtocolError(
@@ -246,6 +267,7 @@ def _check(p: Protocol, where: str) -> None:
         if spec is None:
             continue
         positive(f"{name}.trials", spec.trials)
+        integer(f"{name}.seed", spec.seed, 0)
         integer(f"{name}.seed_stride", spec.seed_stride, max(spec.trials, 1))
         tm = spec.torch_models
         if not isinstance(tm, tuple) or any(not isinstance(m, str) or not m for m in tm):

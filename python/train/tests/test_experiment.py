@@ -230,6 +230,19 @@ def test_another_protocol_into_the_same_folder_is_refused(mini, tmp_path, capsys
         ),
         (lambda s: s.replace("[own]", "[own]\nseeds = 3"), "[own]: unknown key 'seeds'"),
         (
+            lambda s: s.replace("epochs = 1", "epochs = 1\ninput_noise = -0.1"),
+            "train.input_noise must be a number in [0, inf), got -0.1",
+        ),
+        (
+            lambda s: s.replace("epochs = 1", "epochs = 1\nval_fraction = 1.0"),
+            "train.val_fraction must be a number in [0, 1), got 1.0",
+        ),
+        (
+            lambda s: s.replace("epochs = 1", "epochs = 1\nval_fraction = 0\npatience = 3"),
+            "needs train.val_fraction > 0",
+        ),
+        (lambda s: s.replace("seed = 5000", "seed = -1"), "heldout.seed must be an integer >= 0"),
+        (
             lambda s: s.replace('seed_models = ["sm-4ch"]', 'seed_models = ["sm-4ch+dagger1"]'),
             "train.seed_models: no model 'sm-4ch+dagger1'",
         ),
