@@ -73,7 +73,7 @@ $(BENCH_MODEL): bench/policy_model.py | venv
 # under 4ch and position-symmetric control, the paper's three models trained to convergence,
 # evaluated on the paper's 12 conditions and held-out ones, replay diagnostics, report and
 # figures in out/experiment-quick; the Table III-shaped table is printed at the end. A second
-# run reuses every complete stage. The full protocol: `make experiment` (≤ 90 min; 48.8 min measured).
+# run reuses every complete stage. The full protocol: `make experiment` (≤ 90 min; 78.6 min measured, nineteenth session).
 demo: build py-bridge policy-host
 	$(VENV)/bin/bilate experiment --quick --out out/experiment-quick
 
