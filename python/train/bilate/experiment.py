@@ -88,8 +88,17 @@ def cpu_model() -> str:
 
 def machine_record() -> dict:
     """The machine that trains: training results depend on how its CPU's kernels round
-    (docs/portability.md), evaluation does not."""
-    return {"cpu": cpu_model(), "arch": platform.machine(), "cores": os.cpu_count() or 1}
+    (docs/portability.md), evaluation does not. `kernels` is the instruction set torch's CPU
+    kernels use here ("AVX512", "AVX2", …): the model name alone does not tell two
+    generations apart (this VM has been "AMD EPYC" with and without AVX-512)."""
+    import torch
+
+    return {
+        "cpu": cpu_model(),
+        "arch": platform.machine(),
+        "cores": os.cpu_count() or 1,
+        "kernels": torch.backends.cpu.get_cpu_capability(),
+    }
 
 
 def protocol_record(p: Protocol, scenarios: Path) -> dict:
@@ -98,7 +107,7 @@ def protocol_record(p: Protocol, scenarios: Path) -> dict:
     import torch
 
     files = {f"{f}.toml" for f in TRAINED_FOODS}
-    for spec in (p.eval, p.heldout):
+    for spec in (p.eval, p.heldout, p.own):
         if spec is not None:
             files |= {Path(path).name for _, path in conditions(spec, scenarios)}
     return {
@@ -131,10 +140,12 @@ def _check_protocol(out: Path, record: dict) -> None:
                 f"{out} holds an experiment of another protocol "
                 f"({old.get('protocol', {}).get('name', '?')}); use a new --out or --fresh"
             )
-        old_cpu = old.get("machine", {}).get("cpu")
-        if old_cpu is not None and old_cpu != record["machine"]["cpu"]:
+        old_m, new_m = old.get("machine", {}), record["machine"]
+        keys = [k for k in ("cpu", "kernels") if k in old_m and old_m[k] != new_m[k]]
+        if keys:
+            was = ", ".join(f"{old_m[k]}" for k in keys)
             print(
-                f"experiment: {out} was begun on another CPU ({old_cpu}); stages trained here "
+                f"experiment: {out} was begun on another CPU ({was}); stages trained here "
                 "may round differently (docs/portability.md)",
                 file=sys.stderr,
             )

@@ -103,9 +103,11 @@ def _machine_text(rec: dict) -> list[str]:
     m = rec.get("machine")
     if not m:
         return []
+    kernels = f", torch kernels {m['kernels']}" if m.get("kernels") else ""
     return [
-        f"- Trained on: {m['cpu']} ({m['arch']}, {m['cores']} cores). Training results depend "
-        "on the CPU's rounding (docs/portability.md); evaluating a given model does not."
+        f"- Trained on: {m['cpu']} ({m['arch']}, {m['cores']} cores{kernels}). Training "
+        "results depend on the CPU's rounding (docs/portability.md); evaluating a given model "
+        "does not."
     ]
 
 
@@ -373,17 +375,8 @@ def _beyond_text(results: dict) -> list[str]:
         "## Beyond the paper (departures, each labelled)",
         "",
         "Remedies for closed-loop drift, each trained like the paper's model with one change: "
-        "`+residual` predicts the normalised master-minus-slave residual (DESIGN §5); `+noise` "
-        "adds Gaussian noise to the normalised inputs while training; `+residual-noise` both; "
-        "`+hold` trains on the target's mean over the 20 ms the output is held for instead "
-        "of its value 20 ms ahead, `+hold-noise` with the input noise too; "
-        "`+daggerR` (SM-4CH) is round R of DAgger with the simulated operator as the expert: "
-        "round R - 1's model (round 0: the paper's SM-4CH) moves the slave together with the "
-        "operator, whose share of the command falls round by round "
-        f"({_betas_text(results)}); every attempt is kept, the operator's master labelling "
-        "every state the policy leads into, and round R fine-tunes round R - 1's model on the "
-        "demonstrations plus all rounds so far; `+long` is the paper's model trained longer "
-        f"({_long_text(results)}). Autoregressive training is not implemented.",
+        + "; ".join(_remedy_texts(results))
+        + ". Autoregressive training is not implemented.",
         "",
         *_models_table(t.get("paper", {}), names),
     ]
@@ -520,6 +513,28 @@ def _seed_findings(seeds: dict) -> list[str]:
             + ")."
         )
     return lines
+
+
+def _remedy_texts(results: dict) -> list[str]:
+    """What each remedy this run trained is, in the order of `bilate.protocol.REMEDIES`."""
+    trained = {m.get("remedy") for m in results["models"].values()}
+    texts = {
+        "residual": "`+residual` predicts the normalised master-minus-slave residual (DESIGN §5)",
+        "noise": "`+noise` adds Gaussian noise to the normalised inputs while training",
+        "residual-noise": "`+residual-noise` both",
+        "hold": "`+hold` trains on the target's mean over the 20 ms the output is held for "
+        "instead of its value 20 ms ahead",
+        "hold-noise": "`+hold-noise` trains on the target's mean over the 20 ms the output is "
+        "held for instead of its value 20 ms ahead, with Gaussian noise on the normalised inputs",
+        "dagger": "`+daggerR` (SM-4CH) is round R of DAgger with the simulated operator as the "
+        "expert: round R - 1's model (round 0: the paper's SM-4CH) moves the slave together "
+        f"with the operator, whose share of the command falls round by round "
+        f"({_betas_text(results)}); every attempt is kept, the operator's master labelling "
+        "every state the policy leads into, and round R fine-tunes round R - 1's model on the "
+        "demonstrations plus all rounds so far",
+        "long": f"`+long` is the paper's model trained longer ({_long_text(results)})",
+    }
+    return [text for name, text in texts.items() if name in trained] or ["none in this run"]
 
 
 def _betas_text(results: dict) -> str:

@@ -115,6 +115,9 @@ def test_outputs_have_the_papers_shape(mini) -> None:
     )
     assert "| plate-high-pingpong |" in report and "0 (0/5)" in report  # the paper's numbers
     assert "Protocol discipline" in report and "Beyond the paper" in report
+    # The remedies are described as far as this run trained them (residual and DAgger).
+    assert "`+residual` predicts" in report and "`+daggerR` (SM-4CH)" in report
+    assert "`+long` is" not in report and "`+hold-noise` trains" not in report
     assert "| 4ch | sm-4ch | 20 ms (hold mean) |" in report
     for name in results["figures"]["files"].values():
         assert (out / "figures" / name).stat().st_size > 1000
@@ -179,6 +182,10 @@ def test_outputs_have_the_papers_shape(mini) -> None:
     # Training depends on the CPU's rounding, so the record names the machine that trained.
     assert protocol["machine"]["cpu"] and protocol["machine"]["cores"] >= 1
     assert f"Trained on: {protocol['machine']['cpu']}" in report
+    import torch
+
+    assert protocol["machine"]["kernels"] == torch.backends.cpu.get_cpu_capability()
+    assert f"torch kernels {protocol['machine']['kernels']})" in report
 
 
 def test_same_protocol_same_tables_whatever_the_worker_count(mini) -> None:
@@ -438,3 +445,20 @@ def test_a_variant_of_all_three_methods_is_judged_like_the_papers_three() -> Non
     text = "\n".join(_findings_text({**results, "findings": f}))
     assert "`+long`" in text and "SM-4CH 40.0 %" in text and "ordering is reproduced" in text
     assert "+dagger1" not in text
+
+
+def test_a_resume_on_other_cpu_kernels_says_so(tmp_path, capsys) -> None:
+    """The same CPU model name with other torch kernels (this VM has been "AMD EPYC" with
+    AVX2 and with AVX-512): one line, naming what it was begun on."""
+    from bilate.experiment import _check_protocol, machine_record
+
+    now = machine_record()
+    record = {"digest": "d", "scenarios": {}, "code": "c", "machine": now}
+    before = dict(now, kernels="AVX2" if now["kernels"] != "AVX2" else "AVX512")
+    (tmp_path / "protocol.json").write_text(json.dumps(dict(record, machine=before)))
+    _check_protocol(tmp_path, record)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"another CPU ({before['kernels']})" in err
+    (tmp_path / "protocol.json").write_text(json.dumps(record))
+    _check_protocol(tmp_path, record)
+    assert capsys.readouterr().err == "", "the same machine: nothing to say"
