@@ -107,9 +107,8 @@ def protocol_record(p: Protocol, scenarios: Path) -> dict:
     import torch
 
     files = {f"{f}.toml" for f in TRAINED_FOODS}
-    for spec in (p.eval, p.heldout, p.own):
-        if spec is not None:
-            files |= {Path(path).name for _, path in conditions(spec, scenarios)}
+    for _, _, spec in p.eval_sets():
+        files |= {Path(path).name for _, path in conditions(spec, scenarios)}
     return {
         "protocol": p.to_dict(),
         "digest": p.digest(),

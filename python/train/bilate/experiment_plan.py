@@ -127,11 +127,7 @@ def check_model_names(p: Protocol) -> None:
     every = [s.name for s in specs]
     single = [s.name for s in specs if s.remedy != "dagger"]
     lists = [("train.seed_models", p.train.seed_models, single)]
-    lists += [
-        (f"{label}.torch_models", es.torch_models, every)
-        for label, es in (("eval", p.eval), ("heldout", p.heldout), ("own", p.own))
-        if es is not None
-    ]
+    lists += [(f"{label}.torch_models", es.torch_models, every) for label, _, es in p.eval_sets()]
     for key, models, allowed in lists:
         for m in models:
             if m not in allowed:
@@ -175,6 +171,7 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
     paper = conditions(p.eval, scenarios)
     heldout = conditions(p.heldout, scenarios) if p.heldout else []
     own = conditions(p.own, scenarios) if p.own else []
+    sets = {"paper": paper, "heldout": heldout, "own": own}  # by results label
     if "dagger" in p.train.remedies:
         # DAgger (issue 14): round r's collection runs round r - 1's model with the operator
         # (share dagger_betas[r - 1]) and keeps every attempt; the merge is the demonstrations
@@ -246,14 +243,13 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
             )
         )
         # The native backend: verdicts that do not depend on the CPU (bilate.policy).
-        evals = [("paper", p.eval, paper, "native", "zoh")]
-        if heldout:
-            evals.append(("heldout", p.heldout, heldout, "native", "zoh"))
-        if own:  # issue 14, rung 4: the trained foods on their demonstrations' partners
-            evals.append(("own", p.own, own, "native", "zoh"))
-        for label, es, conds in (("paper", p.eval, paper), ("heldout", p.heldout, heldout)):
-            if es is not None and spec.name in es.torch_models:
-                evals.append((f"{label}-torch", es, conds, "torch", "zoh"))
+        # own: issue 14, rung 4, the trained foods on their demonstrations' partners.
+        evals = [(label, es, sets[label], "native", "zoh") for _, label, es in p.eval_sets()]
+        evals += [
+            (f"{label}-torch", es, sets[label], "torch", "zoh")
+            for _, label, es in p.eval_sets()
+            if spec.name in es.torch_models
+        ]
         if spec.method == "sm-4ch" and spec.base is None:  # other seeds: no timing variants
             evals += [
                 ("paper-interp", p.eval, paper, "native", "interp"),

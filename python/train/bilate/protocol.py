@@ -158,6 +158,12 @@ class Protocol:
     source: str = ""
     """The file it was read from."""
 
+    def eval_sets(self) -> list[tuple[str, str, EvalSpec]]:
+        """(table key, results label, spec) of every evaluation set the protocol has."""
+        sets = (("eval", "paper", self.eval), ("heldout", "heldout", self.heldout))
+        sets += (("own", "own", self.own),)
+        return [(key, label, es) for key, label, es in sets if es is not None]
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form."""
         return asdict(self)
@@ -263,9 +269,7 @@ def _check(p: Protocol, where: str) -> None:
     sm = p.train.seed_models
     if not isinstance(sm, tuple) or any(not isinstance(m, str) or not m for m in sm):
         raise ProtocolError(f"{where}: train.seed_models must be a list of model names")
-    for name, spec in (("eval", p.eval), ("heldout", p.heldout), ("own", p.own)):
-        if spec is None:
-            continue
+    for name, _, spec in p.eval_sets():
         positive(f"{name}.trials", spec.trials)
         integer(f"{name}.seed", spec.seed, 0)
         integer(f"{name}.seed_stride", spec.seed_stride, max(spec.trials, 1))

@@ -96,8 +96,8 @@ def backend_results(out: Path, protocol) -> dict:
     difference in successes (torch - native) and how many trials changed verdict (a success
     lost and one gained cancel in the difference, not here)."""
     res: dict = {}
-    for label, es in (("paper", protocol.eval), ("heldout", protocol.heldout)):
-        for name in es.torch_models if es else ():
+    for _, label, es in protocol.eval_sets():
+        for name in es.torch_models:
             native, torch = _totals(out, name, label), _totals(out, name, f"{label}-torch")
             a, b = _verdicts(out, name, label), _verdicts(out, name, f"{label}-torch")
             if native is None or torch is None or a is None or b is None:

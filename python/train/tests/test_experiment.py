@@ -462,3 +462,16 @@ def test_a_resume_on_other_cpu_kernels_says_so(tmp_path, capsys) -> None:
     (tmp_path / "protocol.json").write_text(json.dumps(record))
     _check_protocol(tmp_path, record)
     assert capsys.readouterr().err == "", "the same machine: nothing to say"
+
+
+def test_every_evaluation_set_can_judge_a_model_with_torch_too(tmp_path) -> None:
+    from dataclasses import replace
+
+    from bilate.experiment_plan import plan
+    from bilate.repo import repo_root
+
+    full = load_protocol("full")
+    p = replace(full, own=replace(full.own, torch_models=("sm-4ch",)))
+    names = {j.name for j in plan(p, tmp_path, repo_root() / "scenarios")}
+    assert {"eval-sm-4ch-paper-torch", "eval-sm-4ch-own-torch"} <= names
+    assert "eval-sm-4ch-heldout-torch" not in names
