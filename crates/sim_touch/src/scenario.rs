@@ -107,8 +107,10 @@ pub struct WorldSpec {
     pub spoon_lip_radius_m: f64,
     /// Lip slope [rad].
     pub spoon_lip_slope_rad: f64,
-    /// Food start offset from plate A's centre, outwards (away from the robot) [m].
-    pub food_offset_m: f64,
+    /// Offset of the food's near edge (the robot's side) from plate A's centre, outwards
+    /// (away from the robot) [m]: a person sets food out at the same gap in front of the
+    /// spoon whatever its size (docs/sim.md, "Frame and geometry").
+    pub food_edge_offset_m: f64,
     /// Seeded jitter of the food start position, each horizontal axis [m].
     pub food_jitter_m: f64,
 }
@@ -131,7 +133,7 @@ impl Default for WorldSpec {
             spoon_lip_radius_m: 0.030,
             spoon_bottom_curvature_m: 0.0,
             spoon_lip_slope_rad: 0.35,
-            food_offset_m: 0.02,
+            food_edge_offset_m: 0.006,
             food_jitter_m: 0.004,
         }
     }

@@ -40,7 +40,7 @@ pub const SCENARIO_RANGES: &[Row] = &[
         "0 (flat) or at least `spoon_flat_radius_m`",
     ),
     r("world.spoon_lip_slope_rad", Range::above(0.0, FRAC_PI_2), ""),
-    r("world.food_offset_m", Range::closed(-0.5, 0.5), ""),
+    r("world.food_edge_offset_m", Range::closed(-0.5, 0.5), ""),
     r("world.food_jitter_m", Range::closed(0.0, 0.1), ""),
     r("partner.stiffness_n_m", Range::above(0.0, 1e5), ""),
     r("partner.damping_n_s_m", Range::above(0.0, 1e4), ""),

@@ -48,7 +48,8 @@ fn layout(s: &Scenario, geo: &WorldGeometry, rng: &mut Rng) -> Option<Layout> {
     let r = s.food_params().radius_m;
     let jitter = e_r * rng.uniform(-w.food_jitter_m, w.food_jitter_m)
         + e_l * rng.uniform(-w.food_jitter_m, w.food_jitter_m);
-    let food = geo.plate_a.center + e_r * w.food_offset_m + jitter + Vector3::new(0.0, r, 0.0);
+    let food =
+        geo.plate_a.center + e_r * (w.food_edge_offset_m + r) + jitter + Vector3::new(0.0, r, 0.0);
     // Both devices start with the spoon above plate A on the robot's side, level.
     let start = geo.plate_a.center - e_r * 0.035
         + Vector3::new(0.0, SPOON_THICKNESS_M + 0.05 - w.plate_raise_m, 0.0);

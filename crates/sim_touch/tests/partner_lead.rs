@@ -9,18 +9,26 @@ use sim_touch::{Drive, Sample, TrialSink, run_trial};
 mod common;
 use common::scenario;
 
-/// The partner's plan speed |target_v| [m/s] per sample, and when its lead began [s].
+/// The partner's horizontal plan speed [m/s] per sample (the lead's blend onto the arc is
+/// horizontal; the press moves the plan vertically, after the food it sees), and when its
+/// lead began [s].
 #[derive(Default)]
 struct PlanSpeed {
     t_s: Vec<f64>,
     speed_m_s: Vec<f64>,
     lead_at_s: Option<f64>,
+    /// Whether the food touched the spoon in the first sample of the lead.
+    food_on_spoon_at_lead: Option<bool>,
 }
 
 impl TrialSink for PlanSpeed {
     fn sample(&mut self, s: &Sample<'_>) {
         self.t_s.push(s.t_s);
-        self.speed_m_s.push(s.world.fork_hand.target_v.norm());
+        let v = s.world.fork_hand.target_v;
+        self.speed_m_s.push((v.x * v.x + v.z * v.z).sqrt());
+        if self.lead_at_s.is_some() && self.food_on_spoon_at_lead.is_none() {
+            self.food_on_spoon_at_lead = Some(s.report.contacts.food_spoon_n > 0.0);
+        }
     }
     fn event(&mut self, t_s: f64, kind: &str, detail: &str) {
         if kind == "phase" && detail == "partner:transport" && self.lead_at_s.is_none() {
@@ -32,14 +40,21 @@ impl TrialSink for PlanSpeed {
 #[test]
 fn the_lead_starts_from_the_hand_without_a_step() {
     // A food the tines hold (salad 1) and a ball they cannot (the fork presses beside it).
+    // Trials where the food has already left the spoon (a ball rolling off the plate, chased
+    // by the partner's press) are no lead onto a held food; at least three per food are checked.
     for food in ["salad1", "pingpong"] {
-        for seed in 0..3 {
+        let mut checked = 0;
+        for seed in 0..8 {
             let mut sink = PlanSpeed::default();
             let drive = Drive::Teleop(Mode::Teleop4ch);
             let s = scenario(food, "");
             run_trial(&s, drive, seed, &ControllerConfig::default(), Some(&mut sink))
                 .expect("trial runs");
             let t0 = sink.lead_at_s.unwrap_or_else(|| panic!("{food} {seed}: no lead"));
+            if sink.food_on_spoon_at_lead != Some(true) {
+                continue;
+            }
+            checked += 1;
             // The first 50 ms of the lead: a minimum-jerk blend of a gap of at most a few
             // centimetres over 0.25 s moves at well under 0.1 m/s there (peak 1.875 d / T).
             let peak = sink
@@ -54,5 +69,6 @@ fn the_lead_starts_from_the_hand_without_a_step() {
                 "{food} seed {seed}: the plan moves at {peak:.3} m/s as the lead starts"
             );
         }
+        assert!(checked >= 3, "{food}: only {checked} of 8 leads start with the food on the spoon");
     }
 }

@@ -27,9 +27,9 @@ fn a_spoon_slower_than_the_partner_loses_the_food() {
 
 #[test]
 fn a_20ms_replay_needs_the_masters_mean_over_each_hold_not_its_sample() {
-    // Seeds whose point-sampled 20 ms replay loses the food (`replay_rate -- 20`: orange 0
-    // and salad 1 10 are dropped); the same masters as hold means serve both.
-    for (food, seed) in [("orange", 0), ("salad1", 10)] {
+    // Seeds whose point-sampled 20 ms replay loses the food (`replay_rate -- 20`: orange
+    // 2 and salad 1 10 are dropped); the same masters as hold means serve both.
+    for (food, seed) in [("orange", 2), ("salad1", 10)] {
         let s = scenario(food, "");
         let (demo, points) = demonstrate(&s, seed);
         assert!(demo.verdict.success, "{food} {seed}: the demonstration must succeed");
