@@ -1,7 +1,8 @@
 //! Demonstration success rate of the simulated operator over seeded trials.
 //! `cargo run --release -p sim_touch --example demo_rate -- [4ch|possym] [TRIALS_PER_FOOD]`
 //! `FOODS=a,b` picks catalogue foods (`SCN_EXTRA` adds TOML lines to each); `SCENARIOS=f,g`
-//! runs scenario files instead (`SCENARIOS=scenarios/pingpong.toml,...`).
+//! runs scenario files instead (`SCENARIOS=scenarios/pingpong.toml,...`); `SEED0=100` starts
+//! the seeds there instead of at 0.
 
 use std::collections::BTreeMap;
 
@@ -15,6 +16,7 @@ fn main() {
         _ => Mode::Teleop4ch,
     };
     let n: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20);
+    let seed0: u64 = std::env::var("SEED0").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
     let extra = std::env::var("SCN_EXTRA").unwrap_or_default().replace("\\n", "\n");
     let mut total = 0;
     let start = std::time::Instant::now();
@@ -43,7 +45,7 @@ fn main() {
     for (food, scenario) in &scenarios {
         let mut reasons: BTreeMap<String, Vec<u64>> = BTreeMap::new();
         let mut ok = 0;
-        for seed in 0..n {
+        for seed in seed0..seed0 + n {
             let s =
                 run_trial(scenario, Drive::Teleop(mode), seed, &ControllerConfig::default(), None)
                     .expect("trial runs");

@@ -1,10 +1,13 @@
 //! Prints a trial's events and a trace of spoon, food and fork every 100 ms (debugging aid;
 //! `TRACE_MS=10` for another period, `TRACE_FROM_S`/`TRACE_TO_S` for a window, `SCN_EXTRA` for
-//! scenario keys, `FOOD_EXTRA` for keys of its `[food]` table, e.g. `stiffness_n_m = 9000`).
+//! scenario keys, `FOOD_EXTRA` for keys of its `[food]` table, e.g. `stiffness_n_m = 9000`;
+//! `REPLAY=mean` or `REPLAY=point` traces the 4ch trial's recorded master replayed as 20 ms
+//! SM-4CH frames on the same partner and seed instead, as `replay_rate` does).
 //! `cargo run -p sim_touch --example trial_trace -- FOOD MODE SEED`
 
-use bilateral::{ControllerConfig, Mode};
-use sim_touch::{Drive, Sample, Scenario, TrialSink, run_trial};
+use bilateral::{ControllerConfig, Method, Mode};
+use sim_touch::replay::{MasterRecorder, ReplayPolicy, hold_means};
+use sim_touch::{Drive, PolicyTiming, Sample, Scenario, TrialSink, run_trial};
 
 struct Trace {
     every_ms: u64,
@@ -74,13 +77,19 @@ fn main() {
     let food_extra = std::env::var("FOOD_EXTRA").unwrap_or_default().replace("\\n", "\n");
     let text = format!("name = \"{food}\"\n{extra}\n[food]\nname = \"{food}\"\n{food_extra}\n");
     let scenario = Scenario::from_toml(&text, "inline").unwrap();
-    let s = run_trial(
-        &scenario,
-        Drive::Teleop(mode),
-        seed,
-        &ControllerConfig::default(),
-        Some(&mut trace),
-    )
-    .unwrap();
+    let cfg = ControllerConfig::default();
+    let s = match std::env::var("REPLAY").as_deref() {
+        Ok(how) => {
+            let mut rec = MasterRecorder::new(if how == "mean" { 0.001 } else { 0.02 });
+            run_trial(&scenario, Drive::Teleop(Mode::Teleop4ch), seed, &cfg, Some(&mut rec))
+                .unwrap();
+            let frames = if how == "mean" { hold_means(&rec.frames, 20) } else { rec.frames };
+            let mut policy = ReplayPolicy::new(frames, 1.0, 9);
+            let timing = PolicyTiming { period_s: 0.02, latency_s: 0.02 };
+            let drive = Drive::Autonomous { method: Method::Sm4ch, policy: &mut policy, timing };
+            run_trial(&scenario, drive, seed, &cfg, Some(&mut trace)).unwrap()
+        }
+        Err(_) => run_trial(&scenario, Drive::Teleop(mode), seed, &cfg, Some(&mut trace)).unwrap(),
+    };
     println!("{}", serde_json::to_string(&s).unwrap());
 }

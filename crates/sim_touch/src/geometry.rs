@@ -11,6 +11,11 @@ pub const SPOON_THICKNESS_M: f64 = 0.003;
 /// Fork tine contact radius [m].
 pub const FORK_RADIUS_M: f64 = 0.004;
 
+/// Length of `v`'s horizontal part (x, z; y is up) [m].
+pub fn horizontal_norm(v: &Vector3<f64>) -> f64 {
+    (v.x * v.x + v.z * v.z).sqrt()
+}
+
 /// A plate on the table.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Plate {

@@ -16,7 +16,7 @@ use dynamics::{Geometry, Matrix3, Vector3, math};
 mod by_sight;
 
 use crate::{
-    geometry::{SPOON_THICKNESS_M, WorldGeometry},
+    geometry::{SPOON_THICKNESS_M, WorldGeometry, horizontal_norm},
     observe::{SightBuffer, min_jerk},
     partner::plate_b_angle,
     rng::Rng,
@@ -265,7 +265,7 @@ impl Operator {
                 // waiting `PATIENCE_S` with nothing felt. Without force feedback it lifts at
                 // once by sight.
                 correct_height = false;
-                let on_spoon = horizontal(&(seen.food - seen.spoon)) < 0.5 * lip;
+                let on_spoon = horizontal_norm(&(seen.food - seen.spoon)) < 0.5 * lip;
                 let pressed = seen.fork.y > seen.food.y;
                 self.timer_s = if on_spoon && pressed { self.timer_s + period_s } else { 0.0 };
                 let seen_on = self.cradle_t0_s.is_none() && self.timer_s > 0.1 + self.reaction_s;
@@ -297,7 +297,7 @@ impl Operator {
                     - YIELD_LEAK_1_S * self.yield_rad)
                     * period_s;
                 let d = self.phase_p0 - Vector3::new(0.0, 0.0, -self.model.l1_m);
-                let radius = (d.x * d.x + d.z * d.z).sqrt();
+                let radius = horizontal_norm(&d);
                 let angle0 = self.geo.arc_angle(&self.phase_p0);
                 let lift_s = if self.feels_force { 0.45 } else { by_sight::LIFT_S };
                 let y =
@@ -319,11 +319,11 @@ impl Operator {
                     * period_s;
                 let angle = fork_angle + self.yield_rad;
                 let d = self.phase_p0 - Vector3::new(0.0, 0.0, -self.model.l1_m);
-                let radius = (d.x * d.x + d.z * d.z).sqrt();
+                let radius = horizontal_norm(&d);
                 self.plan = self.arc_point(angle, radius, rest_a + LIFT_M);
                 let near_b =
                     (self.geo.arc_angle(&seen.spoon) - plate_b_angle(&self.geo)).abs() < 0.07;
-                self.timer_s = if near_b && horizontal(&fork_v) < 0.03 {
+                self.timer_s = if near_b && horizontal_norm(&fork_v) < 0.03 {
                     self.timer_s + period_s
                 } else {
                     0.0
@@ -335,7 +335,7 @@ impl Operator {
             OperatorPhase::Unload => {
                 correct_height = false;
                 // Done when the partner has taken the food off the spoon.
-                let gone = horizontal(&(seen.food - seen.spoon)) > lip + self.food_radius_m
+                let gone = horizontal_norm(&(seen.food - seen.spoon)) > lip + self.food_radius_m
                     || seen.fork.y > seen.spoon.y + 0.06;
                 self.timer_s = if gone { self.timer_s + period_s } else { 0.0 };
                 if self.timer_s > 0.05 + self.reaction_s {
@@ -375,8 +375,4 @@ impl Operator {
             b: Vector3::from(self.spec.damping_n_m_s_rad),
         }
     }
-}
-
-fn horizontal(v: &Vector3<f64>) -> f64 {
-    (v.x * v.x + v.z * v.z).sqrt()
 }

@@ -7,7 +7,7 @@
 use dynamics::{Vector3, math};
 
 use crate::{
-    geometry::{FORK_RADIUS_M, SPOON_THICKNESS_M, WorldGeometry},
+    geometry::{FORK_RADIUS_M, SPOON_THICKNESS_M, WorldGeometry, horizontal_norm},
     observe::{SightBuffer, min_jerk},
     rng::Rng,
     scenario::PartnerSpec,
@@ -264,7 +264,7 @@ impl Partner {
                             && self.pressed_s > LEAD_AFTER_PRESS_S + 0.5 * self.hesitation_s;
                         if (seen_lift || held) && dt > 0.2 {
                             let d = seen.food - Vector3::new(0.0, 0.0, -self.geo.nominal.l1_m);
-                            self.transport_radius_m = (d.x * d.x + d.z * d.z).sqrt();
+                            self.transport_radius_m = horizontal_norm(&d);
                             self.transport_from_rad = self.geo.arc_angle(&seen.food);
                             let start = self.arc_point(
                                 self.transport_from_rad,
@@ -347,8 +347,4 @@ impl Partner {
 /// Angle of plate B about the θ1 axis [rad].
 pub fn plate_b_angle(geo: &WorldGeometry) -> f64 {
     geo.arc_angle(&geo.plate_b.center)
-}
-
-fn horizontal_norm(v: &Vector3<f64>) -> f64 {
-    (v.x * v.x + v.z * v.z).sqrt()
 }

@@ -4,7 +4,7 @@
 //! the transport arc that kicked the fork through the hand's damping.
 
 use bilateral::{ControllerConfig, Mode};
-use sim_touch::{Drive, Sample, TrialSink, run_trial};
+use sim_touch::{Drive, Sample, TrialSink, geometry::horizontal_norm, run_trial};
 
 mod common;
 use common::scenario;
@@ -25,7 +25,7 @@ impl TrialSink for PlanSpeed {
     fn sample(&mut self, s: &Sample<'_>) {
         self.t_s.push(s.t_s);
         let v = s.world.fork_hand.target_v;
-        self.speed_m_s.push((v.x * v.x + v.z * v.z).sqrt());
+        self.speed_m_s.push(horizontal_norm(&v));
         if self.lead_at_s.is_some() && self.food_on_spoon_at_lead.is_none() {
             self.food_on_spoon_at_lead = Some(s.report.contacts.food_spoon_n > 0.0);
         }

@@ -8,7 +8,7 @@ use bilateral::{
 use dynamics::{PlantOptions, Vector3};
 use sim_touch::{
     FoodParams, World,
-    geometry::{FORK_RADIUS_M, WorldGeometry},
+    geometry::{FORK_RADIUS_M, WorldGeometry, horizontal_norm},
     scenario::WorldSpec,
     world::{ForkHand, PeriodReport},
 };
@@ -51,7 +51,7 @@ pub fn rig(food: &str, mode: Mode) -> Rig {
         _ => None,
     };
     let d = fork0 - Vector3::new(0.0, 0.0, -geo.nominal.l1_m);
-    Rig { world, ctl, hold_cmd, fork0, axis_radius_m: (d.x * d.x + d.z * d.z).sqrt() }
+    Rig { world, ctl, hold_cmd, fork0, axis_radius_m: horizontal_norm(&d) }
 }
 
 impl Rig {
