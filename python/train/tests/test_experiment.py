@@ -316,6 +316,19 @@ def test_the_remedies_study_is_the_full_protocol_with_the_dropped_remedies(tmp_p
     assert all(a[n] == b[n] for n in shared)
 
 
+def test_the_full_data_study_is_quick_training_on_full_collection() -> None:
+    from dataclasses import replace
+
+    # quick's training (to convergence) on the full protocol's demonstrations, the three
+    # +hold-noise models with two more seeds; evaluated as quick.
+    quick, full = load_protocol("quick"), load_protocol("full")
+    study = load_protocol("full-data-converged")
+    assert study.collect == full.collect
+    hold_noise = tuple(f"{m}+hold-noise" for m in ("sm-4ch", "ss-4ch", "sm-wo-force"))
+    assert study.train == replace(quick.train, extra_seeds=(1, 2), seed_models=hold_noise)
+    assert (study.eval, study.heldout, study.own) == (quick.eval, quick.heldout, quick.own)
+
+
 def test_a_protocol_can_start_from_another_and_replace_keys(tmp_path, capsys) -> None:
     from dataclasses import replace
 
