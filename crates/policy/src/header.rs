@@ -90,6 +90,9 @@ pub struct ModelHeader {
     pub hidden_size: usize,
     /// LSTM layers.
     pub num_layers: usize,
+    /// Whether each trial's LSTM state starts at the learned tensors `h0`, `c0` (model.json
+    /// `"initial_state": "learned"`) instead of zeros (absent or `"zero"`: the paper).
+    pub learned_initial_state: bool,
     /// Normalisation of the raw inputs.
     pub input_norm: Normalizer,
     /// Normalisation of the raw targets (of the residual for `Target::Residual`).
@@ -120,6 +123,8 @@ struct RawHeader {
     normalization: RawNormalization,
     training: serde_json::Map<String, serde_json::Value>,
     code_version: String,
+    #[serde(default)]
+    initial_state: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -212,6 +217,15 @@ impl ModelHeader {
                 return Err(header_err(format!("{key} must be positive and finite, got {v}")));
             }
         }
+        let learned_initial_state = match raw.initial_state.as_deref() {
+            None | Some("zero") => false,
+            Some("learned") => true,
+            Some(other) => {
+                return Err(header_err(format!(
+                    "initial_state must be \"zero\" or \"learned\", got {other:?}"
+                )));
+            }
+        };
         let input_norm = check_norm(raw.normalization.input, "input", dims).map_err(header_err)?;
         let target_norm =
             check_norm(raw.normalization.target, "target", dims).map_err(header_err)?;
@@ -224,6 +238,7 @@ impl ModelHeader {
             horizon_s: raw.horizon_s,
             hidden_size: raw.hidden_size,
             num_layers: raw.num_layers,
+            learned_initial_state,
             input_norm,
             target_norm,
             training: serde_json::Value::Object(raw.training),
@@ -244,6 +259,10 @@ impl ModelHeader {
         }
         shapes.push(("head.weight".into(), vec![self.output_dim, h]));
         shapes.push(("head.bias".into(), vec![self.output_dim]));
+        if self.learned_initial_state {
+            shapes.push(("h0".into(), vec![self.num_layers, h]));
+            shapes.push(("c0".into(), vec![self.num_layers, h]));
+        }
         shapes
     }
 }

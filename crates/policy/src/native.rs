@@ -202,6 +202,8 @@ pub struct NativePolicy {
     layers: Vec<Layer>,
     head: Panel,
     y: Vec<f32>,
+    /// The state each trial starts from, per layer: zeros, or the learned `h0`, `c0`.
+    initial: Vec<(Vec<f32>, Vec<f32>)>,
 }
 
 impl NativePolicy {
@@ -237,7 +239,19 @@ impl NativePolicy {
         let (w, b) = (t("head.weight".into()), t("head.bias".into()));
         let head = Panel::new(header.output_dim, h, |r, j| w[r * h + j], |r| b[r]);
         let y = vec![0.0; head.rows_padded()];
-        Ok(Self { header, layers, head, y })
+        let initial = (0..header.num_layers)
+            .map(|k| {
+                if header.learned_initial_state {
+                    let row = k * h..(k + 1) * h;
+                    (t("h0".into())[row.clone()].to_vec(), t("c0".into())[row].to_vec())
+                } else {
+                    (vec![0.0; h], vec![0.0; h])
+                }
+            })
+            .collect();
+        let mut policy = Self { header, layers, head, y, initial };
+        policy.reset();
+        Ok(policy)
     }
 
     /// The checked model.json.
@@ -245,11 +259,12 @@ impl NativePolicy {
         &self.header
     }
 
-    /// Forgets the recurrent state (start of a trial).
+    /// Forgets the recurrent state (start of a trial): back to zeros, or to the learned
+    /// initial state of a model with `"initial_state": "learned"`.
     pub fn reset(&mut self) {
-        for layer in &mut self.layers {
-            layer.h.fill(0.0);
-            layer.c.fill(0.0);
+        for (layer, (h0, c0)) in self.layers.iter_mut().zip(&self.initial) {
+            layer.h.copy_from_slice(h0);
+            layer.c.copy_from_slice(c0);
         }
     }
 

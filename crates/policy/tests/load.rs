@@ -304,3 +304,60 @@ fn a_non_finite_input_gives_nan_and_leaves_the_state() {
     assert!(policy.step(&bad).iter().all(|v| v.is_nan()));
     assert_eq!(policy.step(&x), twin.step(&x));
 }
+
+/// Gives the folder's model a learned initial state: `"initial_state": "learned"` and
+/// tensors `h0`, `c0` [num_layers, hidden_size] with the values `h0(i)`, `c0(i)`.
+fn learn_initial_state(dir: &Path, h0: impl Fn(usize) -> f32, c0: impl Fn(usize) -> f32) {
+    edit_header(dir, |h| {
+        h.insert("initial_state".into(), "learned".into());
+    });
+    let mut all = tensors(dir);
+    all.retain(|(name, _, _)| name != "h0" && name != "c0");
+    all.push(("h0".into(), vec![2, 5], (0..10).map(h0).collect()));
+    all.push(("c0".into(), vec![2, 5], (0..10).map(c0).collect()));
+    write_safetensors(&dir.join("model.safetensors"), &all).unwrap();
+}
+
+#[test]
+fn a_learned_initial_state_is_where_every_trial_starts() {
+    let dir = model_dir(Method::Sm4ch, "absolute");
+    let x = [0.3, -0.2, 0.1, 0.5, 0.0, -0.4, 0.05, 0.0, -0.02];
+    let cold = NativePolicy::load(dir.path()).unwrap().step(&x);
+    // h0 = c0 = 0 written out is the zero state: the same first command, bit for bit.
+    learn_initial_state(dir.path(), |_| 0.0, |_| 0.0);
+    let mut zeros = NativePolicy::load(dir.path()).unwrap();
+    assert!(zeros.header().learned_initial_state);
+    assert_eq!(zeros.step(&x), cold);
+    learn_initial_state(dir.path(), |i| 0.1 * i as f32 - 0.4, |i| 0.5 - 0.07 * i as f32);
+    let mut policy = NativePolicy::load(dir.path()).unwrap();
+    let first = policy.step(&x);
+    assert!(first.iter().zip(&cold).any(|(a, b)| (a - b).abs() > 1e-6), "h0, c0 must matter");
+    policy.step(&x);
+    policy.reset();
+    assert_eq!(policy.step(&x), first, "reset returns to h0, c0");
+}
+
+#[test]
+fn a_learned_initial_state_without_its_tensors_or_with_another_name_is_refused() {
+    let dir = model_dir(Method::Sm4ch, "absolute");
+    edit_header(dir.path(), |h| {
+        h.insert("initial_state".into(), "learned".into());
+    });
+    let (err, text) = refused(dir.path());
+    assert!(matches!(err, LoadError::MissingTensor { .. }), "{text}");
+    assert!(text.contains("h0"), "{text}");
+    edit_header(dir.path(), |h| {
+        h.insert("initial_state".into(), "warm".into());
+    });
+    let (_, text) = refused(dir.path());
+    assert!(text.contains("initial_state") && text.contains("warm"), "{text}");
+    edit_header(dir.path(), |h| {
+        h.remove("initial_state");
+    });
+    learn_initial_state(dir.path(), |_| 0.0, |_| 0.0);
+    edit_header(dir.path(), |h| {
+        h.remove("initial_state");
+    });
+    let (err, text) = refused(dir.path());
+    assert!(matches!(err, LoadError::UnexpectedTensor { .. }), "unused h0 is refused: {text}");
+}

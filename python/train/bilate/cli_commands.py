@@ -81,6 +81,7 @@ TRAIN_FIELDS = (
     "batch_size",
     "val_fraction",
     "input_noise",
+    "initial_state",
     "threads",
     "init",
 )
@@ -89,6 +90,7 @@ TRAIN_FIELDS = (
 def train_options(parser: argparse.ArgumentParser) -> None:
     from bilate.dataset_config import TARGETS
     from bilate.methods import METHODS
+    from bilate.models import INITIAL_STATES
     from bilate.train_config import DEVICES, TrainConfig
 
     parser.add_argument(
@@ -110,6 +112,7 @@ def train_options(parser: argparse.ArgumentParser) -> None:
             "target": Option(choices=TARGETS),
             "val_fraction": Option(metavar="F"),
             "input_noise": Option(metavar="STD"),
+            "initial_state": Option(choices=INITIAL_STATES),
             "target_mean_s": Option(metavar="S"),
             "init": Option(metavar="MODEL_DIR"),
         },

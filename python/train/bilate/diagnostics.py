@@ -146,6 +146,11 @@ def replay_cross(
     }
 
 
+START_STEPS = 3
+"""Steps at a trial's start whose error `open_loop_error` reports apart (60 ms: the first
+commands, made from the LSTM's initial state before it has seen much of the trial)."""
+
+
 def copy_prediction(method: str, slave: np.ndarray, horizon_s: float = 0.02) -> np.ndarray:
     """The predictor that has learned nothing: "copy the slave", extrapolated by its own
     velocity over the horizon — (θs + horizon·θ̇s, θ̇s, ∓τs) as `residual_base` signs τ
@@ -165,7 +170,9 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     (`bilate.cues.phase_cues`), to read against these errors; under "transitions", per
     operator phase, the model's and the copy's error on the steps whose input lies within
     `cues.WINDOW_MS` of that phase's switches (the same switches the cues measure): where a
-    policy must change what it does, and where a copy is worst."""
+    policy must change what it does, and where a copy is worst; under "start", the model's
+    and the copy's error on each trial's first `START_STEPS` steps, where a policy commands
+    from its initial state (cold: zeros, or learned; issue 14, rung 4), per channel group."""
     import json
 
     from bilate.cues import WINDOW_MS, operator_switches, phase_cues
@@ -183,6 +190,7 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
     files = sorted(Path(demos).glob("*.mcap"), key=lambda p: (p.name not in val, p.name))
     errs, copy_errs = [], []
     near: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {}
+    start: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
     for path in files[:limit]:
         trial = read_trial(path)
         target = trial.slave if target_is_slave(policy.method) else trial.master
@@ -194,6 +202,8 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
         inputs = trial.slave[0 : STEPS_PER_PERIOD * n : STEPS_PER_PERIOD]
         copy = copy_prediction(policy.method, inputs)
         copy_errs.append((copy[:, :dims] - truth[:, :dims]) ** 2)
+        start[0].append(errs[-1][:START_STEPS])
+        start[1].append(copy_errs[-1][:START_STEPS])
         input_ms = STEPS_PER_PERIOD * np.arange(n)  # 1 ms samples
         for name, at in operator_switches(path, trial.n_samples):
             steps = np.abs(input_ms - at) <= WINDOW_MS
@@ -219,6 +229,7 @@ def open_loop_error(model: Path, demos: Path, limit: int = 8) -> dict:
             name: {"switches": len(m), "model": groups(m), "copy": groups(c)}
             for name, (m, c) in near.items()
         },
+        "start": {"steps": START_STEPS, "model": groups(start[0]), "copy": groups(start[1])},
     }
 
 

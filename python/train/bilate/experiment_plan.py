@@ -11,7 +11,13 @@ from pathlib import Path
 from bilate.evaluate import PAPER_CONDITIONS
 from bilate.jobs import Job
 from bilate.methods import DATA_FOR, METHODS
-from bilate.protocol import HOLD_MEAN_REMEDIES, REMEDIES, EvalSpec, Protocol
+from bilate.protocol import (
+    HOLD_MEAN_REMEDIES,
+    LEARNED_INIT_REMEDIES,
+    REMEDIES,
+    EvalSpec,
+    Protocol,
+)
 from bilate.timing import PERIOD_S
 
 DAGGER_SEED_OFFSET = 100_000
@@ -51,6 +57,8 @@ class ModelSpec:
     """The training seed when not the protocol's `train.seed` (`seed_specs`)."""
     base: str | None = None
     """For another seed's model, the name of the model it repeats (`seed_specs`)."""
+    initial_state: str = "zero"
+    """The LSTM's initial state: "zero" (the paper) or "learned" (`LEARNED_INIT_REMEDIES`)."""
 
 
 def model_specs(p: Protocol) -> list[ModelSpec]:
@@ -97,6 +105,7 @@ def model_specs(p: Protocol) -> list[ModelSpec]:
                     patience=t.long_patience if long else None,
                     lr=t.long_lr if long else None,
                     target_mean_s=mean_s,
+                    initial_state="learned" if remedy in LEARNED_INIT_REMEDIES else "zero",
                 )
             )
     return specs
@@ -232,7 +241,10 @@ def plan(p: Protocol, out: Path, scenarios: Path) -> list[Job]:
                     "val_fraction": p.train.val_fraction,
                     "data": str(out / f"demos-{spec.data}"),
                     "init": str(out / "models" / spec.init) if spec.init else "",
-                },
+                }
+                # Only where it departs from the paper, so the other jobs' arguments (and
+                # what a run folder's reuse check compares) are as before.
+                | ({"initial_state": spec.initial_state} if spec.initial_state != "zero" else {}),
                 after=(data, *((f"train-{spec.init}",) if spec.init else ())),
                 # The dagger chain (the paper's SM-4CH, then each round) is the longest path,
                 # the long remedy's trainings the longest jobs: both start first. Other

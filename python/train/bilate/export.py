@@ -10,8 +10,10 @@ stacked along dim 0, PyTorch's order; H = hidden_size, D = input_dim, k = 0..num
     lstm.weight_ih_l{k}  [4H, D (k = 0) or H]    lstm.bias_ih_l{k}  [4H]
     lstm.weight_hh_l{k}  [4H, H]                 lstm.bias_hh_l{k}  [4H]
     head.weight          [output_dim, H]         head.bias          [output_dim]
+    h0, c0               [num_layers, H]         only with initial_state "learned"
 
-`model.json` (format "bilate.lstm", format_version 1), every key required, no others:
+`model.json` (format "bilate.lstm", format_version 1), every key required but
+`initial_state`, no others:
 
     format           "bilate.lstm"
     format_version   1
@@ -30,8 +32,11 @@ stacked along dim 0, PyTorch's order; H = hidden_size, D = input_dim, k = 0..num
                      kind, offset, scale (z = (x - offset) / scale), mean, std, min, max, count
     training         free-form summary object (epochs, losses, data, seed, wall time, ...)
     code_version     bilate version that wrote the file
+    initial_state    optional: "learned" (each trial's LSTM state starts at the tensors h0,
+                     c0, row k = layer k) or "zero" (the default when absent: zeros, the
+                     paper); written only when "learned", so zero-state files are as before
 
-Model semantics: z = normalize_input(x); ẑ = LSTM(z) (state carried); ŷ =
+Model semantics: z = normalize_input(x); ẑ = LSTM(z) (state carried from h0, c0 or zeros); ŷ =
 denormalize_target(ẑ), plus `residual_base(method, x)` when target is "residual".
 """
 
@@ -86,6 +91,7 @@ _HEADER_KEYS = (
     "training",
     "code_version",
 )
+_OPTIONAL_KEYS = ("initial_state",)
 
 
 class ModelError(Exception):
@@ -166,7 +172,7 @@ class ModelHeader:
             },
             "training": self.training,
             "code_version": self.code_version,
-        }
+        } | ({"initial_state": "learned"} if self.config.initial_state == "learned" else {})
 
     @classmethod
     def from_json(cls, data: Any) -> ModelHeader:
@@ -183,7 +189,7 @@ class ModelHeader:
         missing = [k for k in _HEADER_KEYS if k not in data]
         if missing:
             raise ModelError(f"missing key {missing[0]!r}")
-        unknown = sorted(set(data) - set(_HEADER_KEYS))
+        unknown = sorted(set(data) - set(_HEADER_KEYS) - set(_OPTIONAL_KEYS))
         if unknown:
             raise ModelError(f"unknown key {unknown[0]!r}")
         for key, expected in (
@@ -202,6 +208,7 @@ class ModelHeader:
                 output_dim=data["output_dim"],
                 hidden_size=data["hidden_size"],
                 num_layers=data["num_layers"],
+                initial_state=data.get("initial_state", "zero"),
             )
             norms = {}
             for side in ("input", "target"):

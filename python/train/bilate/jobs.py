@@ -136,6 +136,7 @@ def run_job(job: Job) -> dict:
             val_fraction=a["val_fraction"],
             input_noise=a["input_noise"],
             target_mean_s=a.get("target_mean_s", 0.0),
+            initial_state=a.get("initial_state", "zero"),
             init=a.get("init", ""),
             device="cpu",
             threads=1,

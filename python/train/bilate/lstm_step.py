@@ -47,7 +47,8 @@ class LstmStepper:
 
     `step(z)` takes the normalised inputs z [batch, D] or [D] (any float dtype; cast to
     float32 on the way in) and returns the normalised outputs as a float32 numpy array
-    [batch, D_out] that the next `step` overwrites. `reset()` zeroes the state.
+    [batch, D_out] that the next `step` overwrites. `reset()` returns the state to the
+    model's initial state (zeros, or its learned `h0`, `c0`).
     """
 
     def __init__(self, model: LstmModel, batch: int = 1) -> None:
@@ -92,14 +93,22 @@ class LstmStepper:
             head_b = _own(model.head.bias.reshape(1, -1).expand(batch, -1))
             self._output = torch.empty(batch, config.output_dim)
             self._head = (head_b, top, head_w)
+            self._h0 = self._c0 = None
+            if model.h0 is not None and model.c0 is not None:
+                self._h0 = _own(model.h0.reshape(1, layers * h).expand(batch, layers * h))
+                self._c0 = _own(model.c0.unsqueeze(1).expand(layers, batch, h))
         self._input_np = self._row.numpy()[:, :d]
         self._output_np = self._output.numpy()
+        self.reset()
 
     def reset(self) -> None:
-        """Zero every layer's (h, c): the start of new episodes."""
+        """Every layer's (h, c) back to the model's initial state: the start of new episodes."""
         with torch.inference_mode():  # the buffers are inference tensors
             self._row.zero_()
             self._cells.zero_()
+            if self._h0 is not None and self._c0 is not None:
+                self._row[:, self.input_dim :].copy_(self._h0)
+                self._cells.copy_(self._c0)
 
     def step(self, z: np.ndarray) -> np.ndarray:
         """One step on normalised inputs z [batch, D] (or [D] for batch 1) → outputs [batch,

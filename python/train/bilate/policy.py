@@ -57,6 +57,8 @@ def step_rows(
     new state)."""
     with torch.inference_mode():
         x = torch.from_numpy(np.ascontiguousarray(z[:, None, :], dtype=np.float32))
+        if state is None:  # a new episode: zeros, or the model's learned initial state
+            state = model.initial_state(x.shape[0], device)
         hidden, state = model.lstm(x.to(device), state)
         out = model.head(hidden)[:, 0]
         return out.to("cpu", torch.float64).numpy(), state
@@ -173,7 +175,7 @@ class BatchPolicy:
         return self.header.method
 
     def reset(self, n: int) -> None:
-        """Start n new episodes (the recurrent state of each is zero)."""
+        """Start n new episodes (each from the model's initial state: zeros, or learned)."""
         if n < 1:
             raise PolicyError(f"a batch needs at least one episode, got {n}")
         self._state = None

@@ -22,6 +22,7 @@ REMEDIES: dict[str, tuple[str, bool]] = {
     "residual-noise": ("residual", True),
     "hold": ("absolute", False),
     "hold-noise": ("absolute", True),
+    "hold-noise-init": ("absolute", True),
     "dagger": ("absolute", False),
     "long": ("absolute", False),
 }
@@ -37,13 +38,19 @@ drives the slave together with the operator, whose share of the command is
 `TrainSpec.dagger_betas[r - 1]`; every attempt is kept, the operator's master labelling every
 state the policy leads into; round r's model fine-tunes round r - 1's on the demonstrations
 plus all rounds so far.
+"hold-noise-init" is "hold-noise" with a learned initial LSTM state (`TrainConfig.initial_state`
+= "learned", issue 14, rung 4: never command from a cold state): the state every sequence
+starts from is trained with the weights instead of being zeros.
 "long" is the paper's model trained longer (issue 14, rung 4: towards convergence), with
 `TrainSpec.long_epochs`, `long_patience` and `long_lr` instead of the protocol's epochs,
 patience and learning rate; nothing else differs.
 """
 
-HOLD_MEAN_REMEDIES = frozenset({"hold", "hold-noise"})
+HOLD_MEAN_REMEDIES = frozenset({"hold", "hold-noise", "hold-noise-init"})
 """Remedies whose target is the mean over the output's hold (one model period)."""
+
+LEARNED_INIT_REMEDIES = frozenset({"hold-noise-init"})
+"""Remedies whose models learn their initial LSTM state (`TrainConfig.initial_state`)."""
 
 
 class ProtocolError(Exception):

@@ -307,7 +307,25 @@ def _findings_text(results: dict) -> list[str]:
                 out.append("  " + _cues_line(ol))
             if ol.get("transitions"):
                 out.append("  " + _transitions_line(ol["transitions"]))
+    out += [
+        _start_line(name, m["open_loop_rms"])
+        for name, m in models.items()
+        if (m.get("open_loop_rms") or {}).get("start")
+    ]
     return out
+
+
+def _start_line(name: str, ol: dict) -> str:
+    """A model's teacher-forced θ error on each trial's first steps (the commands made from
+    its initial state) beside its whole-trial error and the copy's first-step error."""
+    start = ol["start"]
+    first, whole = max(start["model"]["theta_rad"]), max(ol["theta_rad"])
+    return (
+        f"- {name}, its first {start['steps']} commands of a trial (from its initial state, "
+        f"teacher-forced): RMS θ error ≤ {first:.4f} rad, against ≤ {whole:.4f} rad over whole "
+        f"trials ({first / whole:.1f} times) and ≤ {max(start['copy']['theta_rad']):.4f} rad "
+        "for the copy predictor."
+    )
 
 
 def _diagnostics_text(results: dict) -> list[str]:
@@ -526,6 +544,9 @@ def _remedy_texts(results: dict) -> list[str]:
         "instead of its value 20 ms ahead",
         "hold-noise": "`+hold-noise` trains on the target's mean over the 20 ms the output is "
         "held for instead of its value 20 ms ahead, with Gaussian noise on the normalised inputs",
+        "hold-noise-init": "`+hold-noise-init` is `+hold-noise` with a learned initial LSTM "
+        "state: the state each trial starts from is trained with the weights instead of being "
+        "zeros, so the first command does not come from a cold state",
         "dagger": "`+daggerR` (SM-4CH) is round R of DAgger with the simulated operator as the "
         "expert: round R - 1's model (round 0: the paper's SM-4CH) moves the slave together "
         f"with the operator, whose share of the command falls round by round "

@@ -69,6 +69,10 @@ class TrainConfig:
     """LSTM units per layer (paper: 50)."""
     num_layers: int = 2
     """LSTM layers (paper: 2)."""
+    initial_state: str = "zero"
+    """Where each sequence's LSTM state starts: "zero" (the paper) or "learned" (parameters
+    `h0`, `c0` trained with the weights and exported with them, so a trial's first command
+    does not come from a cold state; issue 14, rung 4; `bilate.models`)."""
     target_mean_s: float = 0.0
     """0: predict the target `horizon_s` ahead (the paper); otherwise its mean over that many
     seconds from there (`DatasetConfig.target_mean_s`; the `hold` remedies use one period)."""
@@ -145,7 +149,9 @@ class TrainConfig:
 
     def model_config(self) -> ModelConfig:
         """The network this run trains."""
-        return ModelConfig.for_method(self.method, self.hidden_size, self.num_layers)
+        return ModelConfig.for_method(
+            self.method, self.hidden_size, self.num_layers, self.initial_state
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form."""

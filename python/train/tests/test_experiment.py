@@ -329,6 +329,45 @@ def test_the_full_data_study_is_quick_training_on_full_collection() -> None:
     assert (study.eval, study.heldout, study.own) == (quick.eval, quick.heldout, quick.own)
 
 
+def test_the_learned_initial_state_study_is_quick_with_one_more_variant(tmp_path) -> None:
+    from dataclasses import replace
+
+    from bilate.experiment_plan import plan
+    from bilate.repo import repo_root
+
+    # quick, with +hold-noise-init beside +hold-noise: the same target, noise and settings,
+    # only the LSTM's initial state learned; its three models and SM-4CH+hold-noise with two
+    # more seeds; torch beside native for the SM-4CH ones; evaluated as quick.
+    quick, study = load_protocol("quick"), load_protocol("learned-initial-state")
+    init = tuple(f"{m}+hold-noise-init" for m in ("sm-4ch", "ss-4ch", "sm-wo-force"))
+    assert study.train == replace(
+        quick.train,
+        remedies=("hold-noise", "hold-noise-init"),
+        extra_seeds=(1, 2),
+        seed_models=("sm-4ch+hold-noise", *init),
+    )
+    assert study.collect == quick.collect and (study.heldout, study.own) == (
+        quick.heldout,
+        quick.own,
+    )
+    assert study.eval == replace(
+        quick.eval, torch_models=(*quick.eval.torch_models, "sm-4ch+hold-noise-init")
+    )
+    specs = {s.name: s for s in model_specs(study)}
+    for m in ("sm-4ch", "ss-4ch", "sm-wo-force"):
+        a, b = specs[f"{m}+hold-noise"], specs[f"{m}+hold-noise-init"]
+        assert (a.initial_state, b.initial_state) == ("zero", "learned")
+        assert replace(b, name=a.name, remedy=a.remedy, initial_state="zero") == a
+    # The training jobs: only the learned ones carry the key, so the others' are as before.
+    jobs = {j.name: j.args for j in plan(study, tmp_path, repo_root() / "scenarios")}
+    assert jobs["train-ss-4ch+hold-noise-init-seed2"]["initial_state"] == "learned"
+    assert "initial_state" not in jobs["train-ss-4ch+hold-noise"]
+    learned = jobs["train-sm-4ch+hold-noise-init"]
+    assert {k: v for k, v in learned.items() if k not in ("initial_state", "data")} == {
+        k: v for k, v in jobs["train-sm-4ch+hold-noise"].items() if k != "data"
+    }
+
+
 def test_a_protocol_can_start_from_another_and_replace_keys(tmp_path, capsys) -> None:
     from dataclasses import replace
 

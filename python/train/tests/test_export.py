@@ -31,12 +31,18 @@ def make_model(
     target: str = "absolute",
     seed: int = 0,
     hidden_size: int = 8,
+    initial_state: str = "zero",
 ) -> LstmModel:
-    """Export a random model (small by default); returns the in-memory network."""
+    """Export a random model (small by default); returns the in-memory network. A learned
+    initial state gets random (non-zero) `h0`, `c0`."""
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    config = ModelConfig.for_method(method, hidden_size=hidden_size)
+    config = ModelConfig.for_method(method, hidden_size=hidden_size, initial_state=initial_state)
     model = LstmModel(config).eval()
+    if model.h0 is not None and model.c0 is not None:
+        with torch.no_grad():
+            model.h0.uniform_(-0.9, 0.9)
+            model.c0.normal_(0.0, 1.0)
     dims = config.input_dim
     header = ModelHeader(
         method=method,
