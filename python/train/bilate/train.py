@@ -195,7 +195,13 @@ def _init_model(config: TrainConfig) -> LoadedModel:
             f"{config.init}: a {h.method} model with target {h.target}, "
             f"not {config.method} / {config.target}"
         )
-    if h.config != config.model_config():
+    want = config.model_config()
+    if h.config.initial_state != want.initial_state:
+        raise TrainError(
+            f"{config.init}: initial_state is {h.config.initial_state!r}, this run's "
+            f"{want.initial_state!r}"
+        )
+    if h.config != want:
         raise TrainError(f"{config.init}: network size differs from this run's")
     return start
 

@@ -126,6 +126,10 @@ def test_init_refuses_a_model_of_another_method_or_size(demos: Path, tmp_path: P
     train(demos, tmp_path / "big", small(epochs=1, hidden_size=8), progress=False)
     with pytest.raises(TrainError, match="network size"):
         train(demos, tmp_path / "y", small(init=str(tmp_path / "big")), progress=False)
+    # A fine-tuning keeps the starting model's initial state: a mismatch is named.
+    train(demos, tmp_path / "h0", small(epochs=1, initial_state="learned"), progress=False)
+    with pytest.raises(TrainError, match="initial_state is 'learned', this run's 'zero'"):
+        train(demos, tmp_path / "z", small(init=str(tmp_path / "h0")), progress=False)
 
 
 def test_a_seed_fixes_the_run_on_cpu(demos: Path, tmp_path: Path) -> None:
