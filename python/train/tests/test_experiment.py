@@ -368,6 +368,21 @@ def test_the_learned_initial_state_study_is_quick_with_one_more_variant(tmp_path
     }
 
 
+def test_the_full_data_learned_init_study_is_the_full_data_study_with_the_learned_state() -> None:
+    from dataclasses import replace
+
+    # full-data-converged with +hold-noise-init in place of +hold-noise, SM-4CH's with the
+    # extra seeds, native backend only; the same demonstrations and evaluation.
+    data = load_protocol("full-data-converged")
+    study = load_protocol("full-data-learned-init")
+    assert study.collect == data.collect == load_protocol("full").collect
+    assert study.train == replace(
+        data.train, remedies=("hold-noise-init",), seed_models=("sm-4ch+hold-noise-init",)
+    )
+    assert study.eval == replace(data.eval, torch_models=())
+    assert (study.heldout, study.own) == (data.heldout, data.own)
+
+
 def test_a_protocol_can_start_from_another_and_replace_keys(tmp_path, capsys) -> None:
     from dataclasses import replace
 
