@@ -30,6 +30,29 @@ const LEAD_AFTER_PRESS_S: f64 = 0.1;
 /// transport arc [s] (the duration of the approach's reach). A hand's movement starts from
 /// where the hand is and accelerates smoothly (minimum jerk); its plan never steps.
 const LEAD_BLEND_S: f64 = 0.25;
+/// Gap between a guarding fork and the ball it guards, beyond contact [m].
+const GUARD_GAP_M: f64 = 0.002;
+/// Height of a guarding fork above the ball's centre, in ball radii: a ball rolling into it
+/// meets it above its equator and is held down into the bowl.
+const GUARD_HEIGHT_RADII: f64 = 0.5;
+
+/// How the partner holds the food on the spoon, chosen by sight (a person sees a ball).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Hold {
+    /// Press on it from above: the tines hold what they go into.
+    Press,
+    /// Guard a ball, which no fork can spear and which a press from above squeezes out
+    /// sideways: the fork rests beside it on its outer side (the side a bowl tilted tip-down
+    /// outwards lets it roll to), a little above its centre, and never presses on it.
+    Guard,
+}
+
+impl Hold {
+    /// The hold a person uses for a food that does (`rolls`) or does not roll.
+    pub fn for_food(rolls: bool) -> Self {
+        if rolls { Self::Guard } else { Self::Press }
+    }
+}
 
 /// Phase of the partner's plan.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,6 +94,7 @@ pub struct Partner {
     spec: PartnerSpec,
     geo: WorldGeometry,
     food_radius_m: f64,
+    hold: Hold,
     phase: PartnerPhase,
     phase_t0_s: f64,
     phase_p0: Vector3<f64>,
@@ -92,11 +116,12 @@ pub struct Partner {
 }
 
 impl Partner {
-    /// A partner for one trial; `rng` draws its timing and speed.
+    /// A partner for one trial holding the food with `hold`; `rng` draws its timing and speed.
     pub fn new(
         spec: PartnerSpec,
         geo: WorldGeometry,
         food_radius_m: f64,
+        hold: Hold,
         fork0: Vector3<f64>,
         rng: &mut Rng,
     ) -> Self {
@@ -110,6 +135,7 @@ impl Partner {
             spec,
             geo,
             food_radius_m,
+            hold,
             phase: PartnerPhase::Wait,
             phase_t0_s: 0.0,
             phase_p0: fork0,
@@ -214,18 +240,34 @@ impl Partner {
             PartnerPhase::Press | PartnerPhase::Transport => {
                 // Press: keep a downward force on the food (admittance on the felt force),
                 // horizontally over the food (Press, Release) or along the own plan.
-                let err_n = self.spec.press_force_n - felt_up;
                 let top = seen.food.y + r + FORK_RADIUS_M;
-                // Feedback on the felt force, feedforward on the food's seen motion.
-                let food_vy = sight.velocity(self.spec.delay_s, |s| s.food).y;
-                self.press_y += (food_vy - PRESS_ADMITTANCE_M_S_N * err_n) * period_s;
-                self.press_y = self.press_y.clamp(top - 0.01, top + 0.02);
+                let guard = self.hold == Hold::Guard;
+                // A guard stays outwards of the ball (where the push came from); from anywhere
+                // else it goes over the ball's top first, never through it.
+                let outwards = (fork - seen.food).dot(&e_r(&seen.food)) > 0.5 * r;
+                if guard {
+                    self.press_y =
+                        if outwards { seen.food.y + GUARD_HEIGHT_RADII * r } else { top + 0.01 };
+                } else {
+                    let err_n = self.spec.press_force_n - felt_up;
+                    // Feedback on the felt force, feedforward on the food's seen motion.
+                    let food_vy = sight.velocity(self.spec.delay_s, |s| s.food).y;
+                    self.press_y += (food_vy - PRESS_ADMITTANCE_M_S_N * err_n) * period_s;
+                    self.press_y = self.press_y.clamp(top - 0.01, top + 0.02);
+                }
                 let horizontal = match self.phase {
                     PartnerPhase::Press => {
                         // Up over the food first, then onto its top.
                         let food_h = Vector3::new(seen.food.x, 0.0, seen.food.z);
                         let cur = Vector3::new(self.target.x, 0.0, self.target.z);
-                        if fork.y > seen.food.y + 0.8 * r {
+                        if guard {
+                            let side = food_h + e_r(&seen.food) * (beside + GUARD_GAP_M);
+                            if outwards || fork.y > top + 0.005 {
+                                cur + (side - cur) * (8.0 * period_s).min(1.0)
+                            } else {
+                                cur
+                            }
+                        } else if fork.y > seen.food.y + 0.8 * r {
                             cur + (food_h - cur) * (8.0 * period_s).min(1.0)
                         } else {
                             cur
@@ -242,7 +284,8 @@ impl Partner {
                     }
                     _ => unreachable!("press and transport only"),
                 };
-                let push_down = if self.phase == PartnerPhase::Transport {
+                // A push-back presses into the food; a guard has nothing to press into.
+                let push_down = if self.phase == PartnerPhase::Transport && !guard {
                     self.spec.pushback_press_m * self.pushback(dt)
                 } else {
                     0.0
@@ -264,7 +307,9 @@ impl Partner {
                             && self.pressed_s > LEAD_AFTER_PRESS_S + 0.5 * self.hesitation_s;
                         if (seen_lift || held) && dt > 0.2 {
                             let d = seen.food - Vector3::new(0.0, 0.0, -self.geo.nominal.l1_m);
-                            self.transport_radius_m = horizontal_norm(&d);
+                            // A guard leads along the ball's arc from outwards of it.
+                            self.transport_radius_m = horizontal_norm(&d)
+                                + if guard { beside + GUARD_GAP_M } else { 0.0 };
                             self.transport_from_rad = self.geo.arc_angle(&seen.food);
                             let start = self.arc_point(
                                 self.transport_from_rad,

@@ -8,7 +8,7 @@ use crate::{
     geometry::{FORK_RADIUS_M, SPOON_THICKNESS_M, WorldGeometry},
     observe::{Seen, SightBuffer},
     operator::{Operator, OperatorPhase},
-    partner::{Partner, PartnerPhase},
+    partner::{Hold, Partner, PartnerPhase},
     rng::Rng,
     scenario::Scenario,
     world::{MasterHand, PeriodReport, World},
@@ -79,8 +79,14 @@ impl Scene {
             lay.fork,
             scenario.partner.mass_kg,
         );
-        let partner =
-            Partner::new(scenario.partner, geo, food.radius_m, lay.fork, &mut rng_partner);
+        let partner = Partner::new(
+            scenario.partner,
+            geo,
+            food.radius_m,
+            Hold::for_food(food.rolls),
+            lay.fork,
+            &mut rng_partner,
+        );
         let operator =
             Operator::new(scenario.operator, geo, food.radius_m, lay.theta0, &mut rng_operator);
         let hand = MasterHand {
