@@ -39,7 +39,7 @@ impl TrialSink for PlanSpeed {
 
 #[test]
 fn the_lead_starts_from_the_hand_without_a_step() {
-    // A food the tines hold (salad 1) and a ball they cannot (the fork presses beside it).
+    // A food the tines hold (salad 1) and a ball they cannot (the fork guards it).
     // Trials where the food has already left the spoon (a ball rolling off the plate, chased
     // by the partner's press) are no lead onto a held food; at least three per food are checked.
     for food in ["salad1", "pingpong"] {
