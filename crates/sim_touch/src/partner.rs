@@ -1,7 +1,7 @@
 //! The human partner: holds the fork with a hand impedance and follows a plan of its own —
-//! wait for the spoon on plate A, push the food onto it, press the food to hold it, lead the
-//! transport at its own pace (with seeded variation and optional push-backs), and drag the
-//! food off over plate B. It sees the scene with a visual delay and feels the fork's
+//! wait for the spoon on plate A, push the food onto it, press the food to hold it (or guard a
+//! ball, which no fork holds by pressing), lead the transport at its own pace (with seeded
+//! variation and optional push-backs), and drag the food off over plate B. It sees the scene with a visual delay and feels the fork's
 //! contact force with a reflex delay; it never reads the robot's controller.
 
 use dynamics::{Vector3, math};
@@ -63,7 +63,7 @@ pub enum PartnerPhase {
     Approach,
     /// Pushing the food onto the spoon.
     Push,
-    /// Pressing on the food, waiting for the lift.
+    /// Pressing on the food (guarding a ball), waiting for the lift.
     Press,
     /// Leading the transport.
     Transport,
@@ -239,7 +239,8 @@ impl Partner {
             }
             PartnerPhase::Press | PartnerPhase::Transport => {
                 // Press: keep a downward force on the food (admittance on the felt force),
-                // horizontally over the food (Press, Release) or along the own plan.
+                // horizontally over the food (Press, Release) or along the own plan. A guard
+                // instead rests beside a ball, outwards of it, and presses nothing.
                 let top = seen.food.y + r + FORK_RADIUS_M;
                 let guard = self.hold == Hold::Guard;
                 // A guard stays outwards of the ball (where the push came from); from anywhere
