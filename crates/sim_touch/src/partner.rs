@@ -244,8 +244,10 @@ impl Partner {
                 let top = seen.food.y + r + FORK_RADIUS_M;
                 let guard = self.hold == Hold::Guard;
                 // A guard stays outwards of the ball (where the push came from); from anywhere
-                // else it goes over the ball's top first, never through it.
-                let outwards = (fork - seen.food).dot(&e_r(&seen.food)) > 0.5 * r;
+                // else it goes over the ball's top first, never through it. (Only a guard asks:
+                // the radial direction costs an arc angle and its sine and cosine.)
+                let out = if guard { e_r(&seen.food) } else { Vector3::zeros() };
+                let outwards = guard && (fork - seen.food).dot(&out) > 0.5 * r;
                 if guard {
                     self.press_y =
                         if outwards { seen.food.y + GUARD_HEIGHT_RADII * r } else { top + 0.01 };
@@ -262,7 +264,7 @@ impl Partner {
                         let food_h = Vector3::new(seen.food.x, 0.0, seen.food.z);
                         let cur = Vector3::new(self.target.x, 0.0, self.target.z);
                         if guard {
-                            let side = food_h + e_r(&seen.food) * (beside + GUARD_GAP_M);
+                            let side = food_h + out * (beside + GUARD_GAP_M);
                             if outwards || fork.y > top + 0.005 {
                                 cur + (side - cur) * (8.0 * period_s).min(1.0)
                             } else {
